@@ -1,0 +1,82 @@
+cmake_minimum_required(VERSION 3.20)
+# Debian's FCL/urdfdom/OMPL configs declare old minimum versions that CMake 4 rejects.
+set(CMAKE_POLICY_VERSION_MINIMUM 3.5 CACHE STRING "" FORCE)
+project(advplan VERSION 0.1.0 LANGUAGES CXX)
+
+option(ADVPLAN_BUILD_TESTS "Build the GoogleTest suite (tests/cpp)" ON)
+option(ADVPLAN_BUILD_PYTHON "Build the pybind11 extension advplan._core" ON)
+option(ADVPLAN_BUILD_BENCHMARKS "Build the C++ benchmark programs" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fcl REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(assimp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TINYXML REQUIRED IMPORTED_TARGET tinyxml)
+
+# ---- the engine: one library that the extension and the C++ tests both link ----
+add_library(advplan_core STATIC
+  cpp/src/model/geometry.cpp
+  cpp/src/model/mesh_loader.cpp
+  cpp/src/model/robot_model.cpp
+  cpp/src/model/srdf.cpp
+  cpp/src/model/urdf_loader.cpp
+  cpp/src/collision/collision_world.cpp
+)
+target_include_directories(advplan_core
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${urdfdom_INCLUDE_DIRS})
+target_link_libraries(advplan_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE fcl ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::TINYXML)
+target_compile_options(advplan_core PRIVATE -Wall -Wextra -Wpedantic)
+
+if(ADVPLAN_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_core MODULE
+    bindings/module.cpp
+    bindings/model.cpp
+    bindings/collision.cpp)
+  target_link_libraries(_core PRIVATE advplan_core)
+  target_compile_definitions(_core PRIVATE ADVPLAN_VERSION="${PROJECT_VERSION}")
+  install(TARGETS _core LIBRARY DESTINATION advplan)
+  install(DIRECTORY data/robots DESTINATION advplan/data)
+
+  # Type stubs come from the built module itself (pybind11-stubgen), never by hand.
+  # The module is imported from a staging folder in which `advplan` is a namespace package,
+  # so the stubs carry the module's real name (advplan._core.*).
+  set(ADVPLAN_STUB_STAGE ${CMAKE_CURRENT_BINARY_DIR}/stub_stage)
+  add_custom_command(TARGET _core POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${ADVPLAN_STUB_STAGE}/advplan
+    COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_core> ${ADVPLAN_STUB_STAGE}/advplan/
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${ADVPLAN_STUB_STAGE}
+            ${Python_EXECUTABLE} -m pybind11_stubgen advplan._core --numpy-array-use-type-var
+            -o ${CMAKE_CURRENT_BINARY_DIR}/stubs --exit-code
+    COMMENT "Generating type stubs for advplan._core"
+    VERBATIM)
+  install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/stubs/advplan/_core DESTINATION advplan)
+endif()
+
+if(ADVPLAN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(advplan_tests
+    tests/cpp/test_robot_model.cpp
+    tests/cpp/test_collision_world.cpp)
+  target_link_libraries(advplan_tests PRIVATE advplan_core GTest::gtest_main)
+  target_compile_definitions(advplan_tests PRIVATE
+    ADVPLAN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    ADVPLAN_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
+  include(GoogleTest)
+  gtest_discover_tests(advplan_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,44 @@
+# Two commands do everything on a fresh machine: `make demo` and `make test`.
+# Both install what is missing (Debian packages, a virtual environment, the package in editable
+# mode with rebuild-on-import) and are quick when nothing changed.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD_DIR := build/dev
+PIP := $(PY) -m pip --disable-pip-version-check -q
+DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
+                    cmake ninja pytest tqdm matplotlib ruff
+
+.PHONY: demo test test-cpp test-python bench setup system-deps clean
+
+demo: setup
+	$(VENV)/bin/advplan demo
+
+test: setup
+	cmake --build $(BUILD_DIR) --parallel
+	ctest --test-dir $(BUILD_DIR) --output-on-failure
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) benchmarks/core.py
+
+setup: system-deps $(VENV)/.installed
+
+system-deps:
+	@tools/ensure-system-deps.sh
+
+$(VENV)/.requirements: Makefile
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install $(DEV_REQUIREMENTS)
+	@touch $@
+
+# Editable install, rebuilt on import, in the same build tree as the C++ tests.
+$(VENV)/.installed: $(VENV)/.requirements pyproject.toml CMakeLists.txt
+	PATH=$(abspath $(VENV))/bin:$$PATH $(PIP) install --no-build-isolation --no-deps \
+	  -Ceditable.rebuild=true -Ceditable.verbose=false -Cbuild-dir=$(BUILD_DIR) \
+	  -Ccmake.define.ADVPLAN_BUILD_TESTS=ON -e .
+	@touch $@
+
+clean:
+	rm -rf build $(VENV)

@@ -1,0 +1,69 @@
+#pragma once
+// numpy ↔ Eigen for the bindings: shape checks that name what was expected, no copies for
+// C-contiguous float64 input.
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <Eigen/Core>
+#include <sstream>
+#include <string>
+
+namespace advplan::bindings {
+
+namespace py = pybind11;
+
+using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+inline std::string shape_string(const py::array& array) {
+  std::ostringstream out;
+  out << "(";
+  for (py::ssize_t i = 0; i < array.ndim(); ++i) out << (i ? ", " : "") << array.shape(i);
+  out << (array.ndim() == 1 ? ",)" : ")");
+  return out.str();
+}
+
+[[noreturn]] inline void shape_error(const std::string& name, const std::string& expected, const py::array& actual) {
+  throw py::value_error(name + ": expected shape " + expected + ", got " + shape_string(actual));
+}
+
+/// A 1-D array of length n (n < 0: any length) as an Eigen vector view.
+inline Eigen::Map<const Eigen::VectorXd> as_vector(const ArrayD& array, const std::string& name, py::ssize_t n) {
+  if (array.ndim() != 1 || (n >= 0 && array.shape(0) != n)) {
+    shape_error(name, "(" + (n >= 0 ? std::to_string(n) : std::string("n")) + ",)", array);
+  }
+  return {array.data(), array.shape(0)};
+}
+
+/// A 2-D array with `cols` columns (cols < 0: any) as a row-major Eigen view.
+inline Eigen::Map<const RowMatrixXd> as_matrix(const ArrayD& array, const std::string& name, py::ssize_t cols) {
+  if (array.ndim() != 2 || (cols >= 0 && array.shape(1) != cols)) {
+    shape_error(name, "(N, " + (cols >= 0 ? std::to_string(cols) : std::string("m")) + ")", array);
+  }
+  return {array.data(), array.shape(0), array.shape(1)};
+}
+
+/// A 4 × 4 homogeneous transform.
+inline Eigen::Isometry3d as_pose(const ArrayD& array, const std::string& name) {
+  if (array.ndim() == 1 && array.shape(0) == 3) {  // a position alone: no rotation
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(array.data()[0], array.data()[1], array.data()[2]);
+    return T;
+  }
+  if (array.ndim() != 2 || array.shape(0) != 4 || array.shape(1) != 4) shape_error(name, "(4, 4) or (3,)", array);
+  Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> M(array.data());
+  if (!M.allFinite()) throw py::value_error(name + ": contains NaN or infinity");
+  if (!M.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) throw py::value_error(name + ": last row must be [0, 0, 0, 1]");
+  Eigen::Isometry3d T;
+  T.matrix() = M;
+  return T;
+}
+
+inline py::array_t<double> pose_to_numpy(const Eigen::Isometry3d& T) {
+  py::array_t<double> out({4, 4});
+  Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(out.mutable_data()) = T.matrix();
+  return out;
+}
+
+}  // namespace advplan::bindings

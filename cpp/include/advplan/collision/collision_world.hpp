@@ -1,0 +1,104 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "advplan/model/geometry.hpp"
+#include "advplan/model/robot_model.hpp"
+
+namespace advplan {
+
+struct CollisionSettings {
+  /// Check the robot against itself (pairs that are adjacent, rigidly attached or disabled by the
+  /// SRDF are skipped).
+  bool self_collision = true;
+};
+
+/// Per-thread state of collision checking (FK poses, posed FCL objects). Opaque: FCL stays in src/.
+class CollisionWorkspace;
+
+/// What one configuration touches; names, for people.
+struct CollisionReport {
+  bool within_limits = true;
+  std::vector<std::pair<std::string, std::string>> robot_obstacle;  ///< (link, obstacle)
+  std::vector<std::pair<std::string, std::string>> self;           ///< (link, link)
+  bool valid() const { return within_limits && robot_obstacle.empty() && self.empty(); }
+};
+
+/// Minimum distance between the robot and the obstacles, and who is closest.
+struct ClearanceResult {
+  double distance = 0.0;  ///< metres; 0 when touching or penetrating; +inf with no obstacles
+  std::string link;
+  std::string obstacle;
+};
+
+/// The robot's collision geometry (from its URDF) among named obstacles, through FCL.
+///
+/// Queries (is_valid, …) are const and safe to call from many threads at once, each thread with
+/// its own CollisionWorkspace or through the overloads that borrow one from an internal pool.
+/// Adding, moving or removing obstacles must not overlap with queries.
+class CollisionWorld {
+ public:
+  explicit CollisionWorld(std::shared_ptr<const RobotModel> robot, CollisionSettings settings = {});
+  ~CollisionWorld();
+  CollisionWorld(const CollisionWorld&) = delete;
+  CollisionWorld& operator=(const CollisionWorld&) = delete;
+
+  const RobotModel& robot() const { return *robot_; }
+  const std::shared_ptr<const RobotModel>& robot_ptr() const { return robot_; }
+  const CollisionSettings& settings() const { return settings_; }
+
+  /// Obstacles, placed by T_world_obstacle (the world frame is the robot's model frame).
+  /// Throws std::invalid_argument for a duplicate or unknown name or a non-rigid pose.
+  void add_obstacle(const std::string& name, const Shape& shape, const Eigen::Isometry3d& T_world_obstacle);
+  void move_obstacle(const std::string& name, const Eigen::Isometry3d& T_world_obstacle);
+  void remove_obstacle(const std::string& name);
+  bool has_obstacle(const std::string& name) const;
+  std::vector<std::string> obstacle_names() const;
+  Eigen::Isometry3d obstacle_pose(const std::string& name) const;
+  const Shape& obstacle_shape(const std::string& name) const;
+
+  /// Self-collision pairs that are checked, as link indices.
+  const std::vector<std::pair<int, int>>& self_collision_link_pairs() const { return self_link_pairs_; }
+
+  std::unique_ptr<CollisionWorkspace> make_workspace() const;
+
+  /// Within the joint limits and free of collision. Checks q (size, finite).
+  bool is_valid(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  bool is_valid(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
+  /// Validity of each row of Q (N × dof) into out (N entries).
+  void is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const;
+
+  /// The straight joint-space motion a → b, checked at states spaced at most `resolution` apart
+  /// in the Euclidean joint-space norm (radians, metres for prismatic joints), both ends
+  /// included, midpoints first so that a collision is found early.
+  bool is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                       double resolution) const;
+  bool is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                       double resolution, CollisionWorkspace& ws) const;
+
+  /// Every contact of configuration q (limits, robot–obstacle, self), by name.
+  CollisionReport report(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+
+  /// Minimum distance from the robot to any obstacle (self-distance is not included).
+  ClearanceResult clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  ClearanceResult clearance(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
+
+ private:
+  struct Impl;
+  class PooledWorkspace;
+  PooledWorkspace borrow_workspace() const;
+
+  std::shared_ptr<const RobotModel> robot_;
+  CollisionSettings settings_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::pair<int, int>> self_link_pairs_;
+};
+
+}  // namespace advplan

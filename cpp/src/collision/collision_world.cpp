@@ -1,0 +1,368 @@
+#include "advplan/collision/collision_world.hpp"
+
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/cylinder.h>
+#include <fcl/geometry/shape/sphere.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+#include <stdexcept>
+
+#include "advplan/error.hpp"
+
+namespace advplan {
+
+namespace {
+
+std::shared_ptr<fcl::CollisionGeometryd> make_fcl_geometry(const Shape& shape) {
+  switch (shape.type) {
+    case ShapeType::Sphere: return std::make_shared<fcl::Sphered>(shape.size.x());
+    case ShapeType::Box: return std::make_shared<fcl::Boxd>(shape.size.x(), shape.size.y(), shape.size.z());
+    case ShapeType::Cylinder: return std::make_shared<fcl::Cylinderd>(shape.size.x(), shape.size.y());
+    case ShapeType::Capsule: return std::make_shared<fcl::Capsuled>(shape.size.x(), shape.size.y());
+    case ShapeType::Mesh: {
+      auto model = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+      const auto& mesh = *shape.mesh;
+      std::vector<fcl::Vector3d> vertices(static_cast<std::size_t>(mesh.vertices.rows()));
+      for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) vertices[i] = mesh.vertices.row(i).transpose();
+      std::vector<fcl::Triangle> triangles(static_cast<std::size_t>(mesh.triangles.rows()));
+      for (Eigen::Index i = 0; i < mesh.triangles.rows(); ++i) {
+        triangles[i] = fcl::Triangle(mesh.triangles(i, 0), mesh.triangles(i, 1), mesh.triangles(i, 2));
+      }
+      model->beginModel(static_cast<int>(triangles.size()), static_cast<int>(vertices.size()));
+      model->addSubModel(vertices, triangles);
+      model->endModel();
+      model->computeLocalAABB();
+      return model;
+    }
+  }
+  throw std::invalid_argument("unknown shape type");
+}
+
+void check_rigid_pose(const Eigen::Isometry3d& T, const std::string& what) {
+  if (!T.matrix().allFinite()) throw std::invalid_argument(what + ": pose contains NaN or infinity");
+  const Eigen::Matrix3d R = T.linear();
+  if (!(R.transpose() * R).isIdentity(1e-6) || std::abs(R.determinant() - 1.0) > 1e-6) {
+    throw std::invalid_argument(what + ": pose rotation is not a rotation matrix");
+  }
+}
+
+bool stop_at_first_contact(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, void* data) {
+  auto* found = static_cast<bool*>(data);
+  if (*found) return true;
+  fcl::CollisionRequestd request;
+  fcl::CollisionResultd result;
+  fcl::collide(a, b, request, result);
+  *found = result.isCollision();
+  return *found;
+}
+
+}  // namespace
+
+class CollisionWorkspace {
+ public:
+  FkWorkspace fk;
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> objects;  ///< one per robot shape
+  Eigen::VectorXd scratch;                                        ///< an interpolated state
+};
+
+struct CollisionWorld::Impl {
+  struct RobotShape {
+    int link;
+    Eigen::Isometry3d T_link_shape;
+    std::shared_ptr<fcl::CollisionGeometryd> geometry;
+  };
+  struct Obstacle {
+    Shape shape;
+    Eigen::Isometry3d T_world_obstacle;
+    std::unique_ptr<fcl::CollisionObjectd> object;
+  };
+
+  std::vector<RobotShape> robot_shapes;
+  std::vector<std::pair<int, int>> self_shape_pairs;
+  std::map<std::string, Obstacle> obstacles;
+  fcl::DynamicAABBTreeCollisionManagerd manager;
+
+  std::mutex pool_mutex;
+  std::vector<std::unique_ptr<CollisionWorkspace>> pool;
+
+  /// Poses the robot's FCL objects for q (FK included).
+  void pose_robot(const RobotModel& robot, const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
+    robot.forward_kinematics_unchecked(q, ws.fk);
+    for (std::size_t i = 0; i < robot_shapes.size(); ++i) {
+      const auto& shape = robot_shapes[i];
+      ws.objects[i]->setTransform(ws.fk.T_model_link[shape.link] * shape.T_link_shape);
+      ws.objects[i]->computeAABB();
+    }
+  }
+
+  bool posed_robot_collides(const CollisionSettings& settings, CollisionWorkspace& ws) const {
+    if (!obstacles.empty()) {
+      for (auto& object : ws.objects) {
+        bool found = false;
+        manager.collide(object.get(), &found, stop_at_first_contact);
+        if (found) return true;
+      }
+    }
+    if (settings.self_collision) {
+      fcl::CollisionRequestd request;
+      for (const auto& [a, b] : self_shape_pairs) {
+        if (!ws.objects[a]->getAABB().overlap(ws.objects[b]->getAABB())) continue;
+        fcl::CollisionResultd result;
+        fcl::collide(ws.objects[a].get(), ws.objects[b].get(), request, result);
+        if (result.isCollision()) return true;
+      }
+    }
+    return false;
+  }
+};
+
+class CollisionWorld::PooledWorkspace {
+ public:
+  PooledWorkspace(const CollisionWorld& world, std::unique_ptr<CollisionWorkspace> ws)
+      : world_(world), ws_(std::move(ws)) {}
+  PooledWorkspace(const PooledWorkspace&) = delete;
+  ~PooledWorkspace() {
+    std::lock_guard<std::mutex> lock(world_.impl_->pool_mutex);
+    world_.impl_->pool.push_back(std::move(ws_));
+  }
+  CollisionWorkspace& operator*() { return *ws_; }
+
+ private:
+  const CollisionWorld& world_;
+  std::unique_ptr<CollisionWorkspace> ws_;
+};
+
+CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, CollisionSettings settings)
+    : robot_(std::move(robot)), settings_(settings), impl_(std::make_unique<Impl>()) {
+  if (!robot_) throw std::invalid_argument("CollisionWorld: robot is null");
+  const RobotModel& model = *robot_;
+  const int n_links = model.num_links();
+  for (int link = 0; link < n_links; ++link) {
+    for (const auto& element : model.links()[link].collision) {
+      impl_->robot_shapes.push_back({link, element.T_link_shape, make_fcl_geometry(element.shape)});
+    }
+  }
+  // Adjacent links: one is the other's nearest ancestor that has collision geometry, so links
+  // without geometry between them (the axes of a spherical joint, say) do not hide adjacency.
+  std::vector<int> geometric_parent(n_links, -1);
+  for (int link = 1; link < n_links; ++link) {
+    int up = model.joints()[model.links()[link].parent_joint].parent_link;
+    while (up > 0 && model.links()[up].collision.empty()) up = model.joints()[model.links()[up].parent_joint].parent_link;
+    geometric_parent[link] = model.links()[up].collision.empty() ? -1 : up;
+  }
+  std::set<std::pair<int, int>> link_pairs;
+  for (std::size_t i = 0; i < impl_->robot_shapes.size(); ++i) {
+    for (std::size_t j = i + 1; j < impl_->robot_shapes.size(); ++j) {
+      const int a = impl_->robot_shapes[i].link;
+      const int b = impl_->robot_shapes[j].link;
+      if (a == b || model.moving_joint_of(a) == model.moving_joint_of(b)) continue;  // rigidly attached
+      if (geometric_parent[a] == b || geometric_parent[b] == a) continue;
+      if (model.disabled_collision_pairs().count({std::min(a, b), std::max(a, b)})) continue;
+      impl_->self_shape_pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+      link_pairs.insert({std::min(a, b), std::max(a, b)});
+    }
+  }
+  self_link_pairs_.assign(link_pairs.begin(), link_pairs.end());
+  impl_->manager.setup();
+}
+
+CollisionWorld::~CollisionWorld() = default;
+
+void CollisionWorld::add_obstacle(const std::string& name, const Shape& shape, const Eigen::Isometry3d& T_world_obstacle) {
+  if (name.empty()) throw std::invalid_argument("add_obstacle: the name is empty");
+  if (impl_->obstacles.count(name)) throw std::invalid_argument("add_obstacle: an obstacle named '" + name + "' exists");
+  check_rigid_pose(T_world_obstacle, "obstacle '" + name + "'");
+  if (shape.type == ShapeType::Mesh) Shape::from_mesh(shape.mesh);  // validates the mesh
+  auto object = std::make_unique<fcl::CollisionObjectd>(make_fcl_geometry(shape), T_world_obstacle);
+  object->computeAABB();
+  impl_->manager.registerObject(object.get());
+  impl_->manager.update();
+  impl_->obstacles.emplace(name, Impl::Obstacle{shape, T_world_obstacle, std::move(object)});
+}
+
+void CollisionWorld::move_obstacle(const std::string& name, const Eigen::Isometry3d& T_world_obstacle) {
+  auto it = impl_->obstacles.find(name);
+  if (it == impl_->obstacles.end()) throw std::invalid_argument("move_obstacle: no obstacle named '" + name + "'");
+  check_rigid_pose(T_world_obstacle, "obstacle '" + name + "'");
+  it->second.T_world_obstacle = T_world_obstacle;
+  it->second.object->setTransform(T_world_obstacle);
+  it->second.object->computeAABB();
+  impl_->manager.update(it->second.object.get());
+}
+
+void CollisionWorld::remove_obstacle(const std::string& name) {
+  auto it = impl_->obstacles.find(name);
+  if (it == impl_->obstacles.end()) throw std::invalid_argument("remove_obstacle: no obstacle named '" + name + "'");
+  impl_->manager.unregisterObject(it->second.object.get());
+  impl_->manager.update();
+  impl_->obstacles.erase(it);
+}
+
+bool CollisionWorld::has_obstacle(const std::string& name) const { return impl_->obstacles.count(name) > 0; }
+
+std::vector<std::string> CollisionWorld::obstacle_names() const {
+  std::vector<std::string> names;
+  for (const auto& [name, _] : impl_->obstacles) names.push_back(name);
+  return names;
+}
+
+Eigen::Isometry3d CollisionWorld::obstacle_pose(const std::string& name) const {
+  auto it = impl_->obstacles.find(name);
+  if (it == impl_->obstacles.end()) throw std::invalid_argument("no obstacle named '" + name + "'");
+  return it->second.T_world_obstacle;
+}
+
+const Shape& CollisionWorld::obstacle_shape(const std::string& name) const {
+  auto it = impl_->obstacles.find(name);
+  if (it == impl_->obstacles.end()) throw std::invalid_argument("no obstacle named '" + name + "'");
+  return it->second.shape;
+}
+
+std::unique_ptr<CollisionWorkspace> CollisionWorld::make_workspace() const {
+  auto ws = std::make_unique<CollisionWorkspace>();
+  ws->fk = robot_->make_workspace();
+  for (const auto& shape : impl_->robot_shapes) ws->objects.push_back(std::make_unique<fcl::CollisionObjectd>(shape.geometry));
+  ws->scratch.resize(robot_->dof());
+  return ws;
+}
+
+CollisionWorld::PooledWorkspace CollisionWorld::borrow_workspace() const {
+  {
+    std::lock_guard<std::mutex> lock(impl_->pool_mutex);
+    if (!impl_->pool.empty()) {
+      auto ws = std::move(impl_->pool.back());
+      impl_->pool.pop_back();
+      return PooledWorkspace(*this, std::move(ws));
+    }
+  }
+  return PooledWorkspace(*this, make_workspace());
+}
+
+bool CollisionWorld::is_valid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  auto ws = borrow_workspace();
+  return is_valid(q, *ws);
+}
+
+bool CollisionWorld::is_valid(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
+  robot_->check_configuration(q);
+  if (!robot_->within_limits(q)) return false;
+  impl_->pose_robot(*robot_, q, ws);
+  return !impl_->posed_robot_collides(settings_, ws);
+}
+
+void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+  if (Q.cols() != robot_->dof()) {
+    throw std::invalid_argument("configurations have " + std::to_string(Q.cols()) + " columns, expected " +
+                                std::to_string(robot_->dof()));
+  }
+  auto ws = borrow_workspace();
+  Eigen::VectorXd q(robot_->dof());
+  for (Eigen::Index i = 0; i < Q.rows(); ++i) {
+    q = Q.row(i).transpose();
+    try {
+      out[i] = is_valid(q, *ws);
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("row " + std::to_string(i) + ": " + error.what());
+    }
+  }
+}
+
+bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                                     double resolution) const {
+  auto ws = borrow_workspace();
+  return is_motion_valid(a, b, resolution, *ws);
+}
+
+bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                                     double resolution, CollisionWorkspace& ws) const {
+  if (!std::isfinite(resolution) || resolution <= 0.0) {
+    throw std::invalid_argument("motion check resolution must be positive and finite, got " + std::to_string(resolution));
+  }
+  if (!is_valid(a, ws) || !is_valid(b, ws)) return false;  // also checks sizes and NaN
+  const double length = (b - a).norm();
+  const auto n = static_cast<long long>(std::ceil(length / resolution));
+  if (n <= 1) return true;
+  // Interior states i/n, i = 1 … n−1, in van der Corput order: i is visited at the level of its
+  // lowest set bit, so the first checks halve the motion, the next quarter it, and so on.
+  long long top = 1;
+  while (top < n) top <<= 1;
+  for (long long stride = top; stride >= 1; stride >>= 1) {
+    for (long long i = stride; i < n; i += 2 * stride) {
+      ws.scratch = a + (b - a) * (static_cast<double>(i) / static_cast<double>(n));
+      impl_->pose_robot(*robot_, ws.scratch, ws);
+      if (impl_->posed_robot_collides(settings_, ws)) return false;
+    }
+  }
+  return true;
+}
+
+CollisionReport CollisionWorld::report(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  robot_->check_configuration(q);
+  auto ws = borrow_workspace();
+  CollisionReport report;
+  report.within_limits = robot_->within_limits(q);
+  impl_->pose_robot(*robot_, q, *ws);
+  const auto& links = robot_->links();
+  std::set<std::pair<std::string, std::string>> robot_obstacle, self;
+  fcl::CollisionRequestd request;
+  for (std::size_t i = 0; i < impl_->robot_shapes.size(); ++i) {
+    for (const auto& [name, obstacle] : impl_->obstacles) {
+      fcl::CollisionResultd result;
+      fcl::collide((*ws).objects[i].get(), obstacle.object.get(), request, result);
+      if (result.isCollision()) robot_obstacle.insert({links[impl_->robot_shapes[i].link].name, name});
+    }
+  }
+  if (settings_.self_collision) {
+    for (const auto& [a, b] : impl_->self_shape_pairs) {
+      fcl::CollisionResultd result;
+      fcl::collide((*ws).objects[a].get(), (*ws).objects[b].get(), request, result);
+      if (result.isCollision()) {
+        self.insert({links[impl_->robot_shapes[a].link].name, links[impl_->robot_shapes[b].link].name});
+      }
+    }
+  }
+  report.robot_obstacle.assign(robot_obstacle.begin(), robot_obstacle.end());
+  report.self.assign(self.begin(), self.end());
+  return report;
+}
+
+ClearanceResult CollisionWorld::clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  auto ws = borrow_workspace();
+  return clearance(q, *ws);
+}
+
+ClearanceResult CollisionWorld::clearance(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
+  robot_->check_configuration(q);
+  impl_->pose_robot(*robot_, q, ws);
+  ClearanceResult best;
+  best.distance = std::numeric_limits<double>::infinity();
+  fcl::DistanceRequestd request;
+  for (std::size_t i = 0; i < impl_->robot_shapes.size(); ++i) {
+    for (const auto& [name, obstacle] : impl_->obstacles) {
+      // FCL's distance is unreliable for penetrating pairs, so overlap is settled by collide().
+      if (ws.objects[i]->getAABB().overlap(obstacle.object->getAABB())) {
+        fcl::CollisionResultd contact;
+        fcl::collide(ws.objects[i].get(), obstacle.object.get(), fcl::CollisionRequestd(), contact);
+        if (contact.isCollision()) return {0.0, robot_->links()[impl_->robot_shapes[i].link].name, name};
+      }
+      fcl::DistanceResultd result;
+      fcl::distance(ws.objects[i].get(), obstacle.object.get(), request, result);
+      const double distance = std::max(0.0, result.min_distance);
+      if (distance < best.distance) {
+        best = {distance, robot_->links()[impl_->robot_shapes[i].link].name, name};
+      }
+    }
+  }
+  return best;
+}
+
+}  // namespace advplan

@@ -1,0 +1,205 @@
+#include <gtest/gtest.h>
+
+#include <numbers>
+#include <random>
+
+#include "advplan/collision/collision_world.hpp"
+#include "test_support.hpp"
+
+using namespace advplan;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Eigen::Isometry3d at(double x, double y, double z) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+Eigen::VectorXd arm_config(double s0, double s1, double s2, double e, double w0 = 0, double w1 = 0, double w2 = 0) {
+  Eigen::VectorXd q(7);
+  q << s0, s1, s2, e, w0, w1, w2;
+  return q;
+}
+
+Eigen::MatrixXd random_configs(const RobotModel& robot, int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  Eigen::MatrixXd Q(n, robot.dof());
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < robot.dof(); ++j) {
+      Q(i, j) = std::uniform_real_distribution<double>(robot.lower_limits()[j], robot.upper_limits()[j])(rng);
+    }
+  }
+  return Q;
+}
+
+void expect_batch_equals_single(const CollisionWorld& world, int n) {
+  const Eigen::MatrixXd Q = random_configs(world.robot(), n, 3);
+  std::vector<char> batch(n);
+  world.is_valid_batch(Q, reinterpret_cast<bool*>(batch.data()));
+  int valid = 0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::VectorXd q = Q.row(i).transpose();
+    ASSERT_EQ(static_cast<bool>(batch[i]), world.is_valid(q)) << "row " << i;
+    ASSERT_EQ(world.is_valid(q), world.report(q).valid()) << "row " << i;
+    valid += batch[i];
+  }
+  // Both outcomes occur, or the comparison proves little.
+  EXPECT_GT(valid, 0);
+  EXPECT_LT(valid, n);
+}
+
+class HumanArmWorld : public ::testing::Test {
+ protected:
+  std::shared_ptr<const RobotModel> arm = std::make_shared<RobotModel>(advplan::test::load_human_arm());
+  CollisionWorld world{arm};
+  // Arm straight ahead: the hand tip is 0.668 m in front of the shoulder.
+  Eigen::VectorXd forward = arm_config(0, 1.5707, 0, 0);
+  Eigen::Vector3d hand_forward = arm->link_pose(forward, arm->link_index("hand")).translation();
+};
+
+}  // namespace
+
+TEST_F(HumanArmWorld, ArmThroughSphereVersusClearOfIt) {
+  EXPECT_TRUE(world.is_valid(forward));
+  world.add_obstacle("sphere", Shape::sphere(0.1), at(hand_forward.x() - 0.2, hand_forward.y(), hand_forward.z()));
+  EXPECT_FALSE(world.is_valid(forward));
+  const CollisionReport report = world.report(forward);
+  ASSERT_FALSE(report.robot_obstacle.empty());
+  EXPECT_EQ(report.robot_obstacle.front().second, "sphere");
+  EXPECT_TRUE(world.is_valid(arm_config(0, 0, 0, 0)));          // T-pose: the arm is to the side
+  EXPECT_TRUE(world.is_valid(arm_config(1.57, 0, 0, 0)));  // hanging down (the limit is 1.57079632679)
+  EXPECT_DOUBLE_EQ(world.clearance(forward).distance, 0.0);
+
+  // Moved 0.3 m beyond the hand tip, the sphere is 0.2 m away from the palm's end face.
+  world.move_obstacle("sphere", at(hand_forward.x() + 0.3, hand_forward.y(), hand_forward.z()));
+  EXPECT_TRUE(world.is_valid(forward));
+  const ClearanceResult clearance = world.clearance(forward);
+  EXPECT_NEAR(clearance.distance, 0.2, 1e-4);
+  EXPECT_EQ(clearance.link, "wrist");
+  EXPECT_EQ(clearance.obstacle, "sphere");
+  world.remove_obstacle("sphere");
+  EXPECT_TRUE(world.obstacle_names().empty());
+  EXPECT_TRUE(std::isinf(world.clearance(forward).distance));
+}
+
+TEST_F(HumanArmWorld, EveryObstacleShapeCollides) {
+  const Eigen::Vector3d c(hand_forward.x() - 0.2, hand_forward.y(), hand_forward.z());
+  auto mesh = std::make_shared<TriangleMesh>();  // a tetrahedron around c
+  mesh->vertices.resize(4, 3);
+  mesh->vertices << c.x() + 0.1, c.y(), c.z() - 0.1, c.x() - 0.1, c.y() + 0.1, c.z() - 0.1, c.x() - 0.1, c.y() - 0.1,
+      c.z() - 0.1, c.x(), c.y(), c.z() + 0.1;
+  mesh->triangles.resize(4, 3);
+  mesh->triangles << 0, 1, 2, 0, 1, 3, 1, 2, 3, 0, 2, 3;
+  const std::vector<std::pair<Shape, Eigen::Isometry3d>> shapes = {
+      {Shape::sphere(0.08), at(c.x(), c.y(), c.z())},
+      {Shape::box(0.1, 0.1, 0.1), at(c.x(), c.y(), c.z())},
+      {Shape::cylinder(0.05, 0.3), at(c.x(), c.y(), c.z())},
+      {Shape::capsule(0.05, 0.3), at(c.x(), c.y(), c.z())},
+      {Shape::from_mesh(mesh), Eigen::Isometry3d::Identity()},
+  };
+  for (const auto& [shape, pose] : shapes) {
+    world.add_obstacle("obstacle", shape, pose);
+    EXPECT_FALSE(world.is_valid(forward)) << to_string(shape.type);
+    EXPECT_TRUE(world.is_valid(arm_config(0, 0, 0, 0))) << to_string(shape.type);
+    world.remove_obstacle("obstacle");
+  }
+}
+
+TEST_F(HumanArmWorld, SelfCollisionWhenTheElbowFoldsFully) {
+  const Eigen::VectorXd folded = arm_config(0, 1.5707, 0, 3.14159);
+  EXPECT_FALSE(world.is_valid(folded));
+  const CollisionReport report = world.report(folded);
+  EXPECT_TRUE(report.robot_obstacle.empty());
+  ASSERT_FALSE(report.self.empty());
+  EXPECT_EQ(report.self.front(), std::make_pair(std::string("shoulder"), std::string("wrist")));
+  EXPECT_TRUE(world.is_valid(arm_config(0, 1.5707, 0, kPi / 2)));
+  // Pairs that touch by construction are not checked: upper arm–torso, upper arm–forearm.
+  for (const auto& [a, b] : world.self_collision_link_pairs()) {
+    const auto names = std::make_pair(arm->links()[a].name, arm->links()[b].name);
+    EXPECT_NE(names, std::make_pair(std::string("torso"), std::string("shoulder")));
+    EXPECT_NE(names, std::make_pair(std::string("shoulder"), std::string("elbow")));
+  }
+  CollisionWorld no_self(arm, CollisionSettings{.self_collision = false});
+  EXPECT_TRUE(no_self.is_valid(folded));
+}
+
+TEST_F(HumanArmWorld, OutsideTheLimitsIsInvalid) {
+  EXPECT_FALSE(world.is_valid(arm_config(0, 0, 0, -0.1)));
+  EXPECT_FALSE(world.report(arm_config(0, 0, 0, -0.1)).within_limits);
+}
+
+TEST_F(HumanArmWorld, MotionThroughTheSphereIsCaughtBetweenValidEnds) {
+  world.add_obstacle("sphere", Shape::sphere(0.1), at(hand_forward.x() - 0.2, hand_forward.y(), hand_forward.z()));
+  const Eigen::VectorXd a = arm_config(0, kPi / 4, 0, 0), b = arm_config(0, 0.7 * kPi, 0, 0);
+  ASSERT_TRUE(world.is_valid(a));
+  ASSERT_TRUE(world.is_valid(b));
+  EXPECT_FALSE(world.is_motion_valid(a, b, 0.01));
+  // A resolution longer than the motion checks only its ends.
+  EXPECT_TRUE(world.is_motion_valid(a, b, 10.0));
+  EXPECT_TRUE(world.is_motion_valid(arm_config(0, 0, 0, 0), arm_config(1.57, 0, 0, 0), 0.01));
+  EXPECT_THROW(world.is_motion_valid(a, b, 0.0), std::invalid_argument);
+  EXPECT_THROW(world.is_motion_valid(a, Eigen::VectorXd::Zero(3), 0.01), std::invalid_argument);
+}
+
+TEST_F(HumanArmWorld, BatchEqualsSingle) {
+  world.add_obstacle("sphere", Shape::sphere(0.15), at(0.45, -0.18, 0.34));
+  expect_batch_equals_single(world, 500);
+}
+
+TEST_F(HumanArmWorld, BadObstaclesAreRefused) {
+  EXPECT_THROW(Shape::sphere(-1), std::invalid_argument);
+  EXPECT_THROW(Shape::box(0.1, std::nan(""), 0.1), std::invalid_argument);
+  world.add_obstacle("a", Shape::sphere(0.1), at(1, 1, 1));
+  EXPECT_THROW(world.add_obstacle("a", Shape::sphere(0.1), at(1, 1, 1)), std::invalid_argument);
+  EXPECT_THROW(world.move_obstacle("b", at(0, 0, 0)), std::invalid_argument);
+  EXPECT_THROW(world.remove_obstacle("b"), std::invalid_argument);
+  Eigen::Isometry3d sheared = Eigen::Isometry3d::Identity();
+  sheared.linear()(0, 1) = 0.5;
+  EXPECT_THROW(world.add_obstacle("c", Shape::sphere(0.1), sheared), std::invalid_argument);
+  auto bad_mesh = std::make_shared<TriangleMesh>();
+  bad_mesh->vertices = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>::Identity();
+  bad_mesh->triangles.resize(1, 3);
+  bad_mesh->triangles << 0, 1, 5;
+  EXPECT_THROW(Shape::from_mesh(bad_mesh), std::invalid_argument);
+  Eigen::VectorXd nan_q = Eigen::VectorXd::Zero(7);
+  nan_q[0] = std::nan("");
+  EXPECT_THROW(world.is_valid(nan_q), std::invalid_argument);
+}
+
+TEST(PandaWorld, BoxesAroundTheArm) {
+  auto panda = std::make_shared<RobotModel>(advplan::test::load_panda());
+  CollisionWorld world(panda);
+  Eigen::VectorXd ready(7);
+  ready << 0, -0.785398, 0, -2.35619, 0, 1.5707, 0.785398;  // the SRDF's "default" state
+  EXPECT_TRUE(world.is_valid(ready)) << world.report(ready).self.size() << " self contacts";
+  // Rigidly attached links (hand and fingers on link7) are never paired.
+  const int link7 = panda->link_index("panda_link7"), hand = panda->link_index("panda_hand");
+  for (const auto& [a, b] : world.self_collision_link_pairs()) {
+    EXPECT_FALSE(a == std::min(link7, hand) && b == std::max(link7, hand));
+  }
+  const Eigen::Vector3d tcp = panda->link_pose(ready, panda->link_index("panda_hand_tcp")).translation();
+  world.add_obstacle("table", Shape::box(1.0, 1.0, 0.05), at(0.5, 0, -0.03));
+  world.add_obstacle("shelf", Shape::box(0.2, 0.2, 0.2), at(tcp.x(), tcp.y(), tcp.z()));
+  world.add_obstacle("wall", Shape::box(0.05, 1.0, 1.0), at(-0.6, 0, 0.5));
+  EXPECT_FALSE(world.is_valid(ready));
+  EXPECT_EQ(world.report(ready).robot_obstacle.front().second, "shelf");
+  world.move_obstacle("shelf", at(tcp.x() + 0.5, tcp.y(), tcp.z()));
+  EXPECT_TRUE(world.is_valid(ready));
+  expect_batch_equals_single(world, 300);
+}
+
+TEST(IiwaWorld, MeshesAgainstABox) {
+  auto iiwa = std::make_shared<RobotModel>(advplan::test::load_iiwa());
+  CollisionWorld world(iiwa);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(7);
+  EXPECT_TRUE(world.is_valid(zero)) << world.report(zero).self.size() << " self contacts";
+  const Eigen::Vector3d link4 = iiwa->link_pose(zero, iiwa->link_index("lbr_iiwa_link_4")).translation();
+  world.add_obstacle("box", Shape::box(0.1, 0.1, 0.1), at(link4.x(), link4.y(), link4.z()));
+  EXPECT_FALSE(world.is_valid(zero));
+  world.move_obstacle("box", at(0.6, 0, link4.z()));
+  EXPECT_TRUE(world.is_valid(zero));
+  expect_batch_equals_single(world, 300);
+}
