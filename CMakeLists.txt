@@ -53,13 +53,16 @@ if(ADVPLAN_BUILD_PYTHON)
   install(DIRECTORY data/robots DESTINATION advplan/data)
 
   # Type stubs come from the built module itself (pybind11-stubgen), never by hand.
-  # The module is imported from a staging folder in which `advplan` is a namespace package,
-  # so the stubs carry the module's real name (advplan._core.*).
+  # The module is imported from a staging folder holding an empty `advplan` package (found before
+  # the real one, which may be on sys.path), so the stubs carry the module's real name.
+  # SKBUILD_EDITABLE_SKIP (naming this build tree) keeps an editable install of advplan from
+  # answering that import with a rebuild of the tree that is being built.
   set(ADVPLAN_STUB_STAGE ${CMAKE_CURRENT_BINARY_DIR}/stub_stage)
   add_custom_command(TARGET _core POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E make_directory ${ADVPLAN_STUB_STAGE}/advplan
     COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_core> ${ADVPLAN_STUB_STAGE}/advplan/
-    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${ADVPLAN_STUB_STAGE}
+    COMMAND ${CMAKE_COMMAND} -E touch ${ADVPLAN_STUB_STAGE}/advplan/__init__.py
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${ADVPLAN_STUB_STAGE} SKBUILD_EDITABLE_SKIP=${CMAKE_CURRENT_BINARY_DIR}
             ${Python_EXECUTABLE} -m pybind11_stubgen advplan._core --numpy-array-use-type-var
             -o ${CMAKE_CURRENT_BINARY_DIR}/stubs --exit-code
     COMMENT "Generating type stubs for advplan._core"

@@ -11,7 +11,9 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "advplan's C++ engine. Use the `advplan` package, which re-exports what is public.";
   m.attr("__version__") = ADVPLAN_VERSION;
   auto error = py::register_exception<advplan::Error>(m, "Error", PyExc_RuntimeError);
-  py::register_exception<advplan::FileNotFound>(m, "FileNotFound", error.ptr());
+  // Both an advplan.Error and a FileNotFoundError, so either except clause catches it.
+  static const py::tuple file_not_found_bases = py::make_tuple(error, py::handle(PyExc_FileNotFoundError));
+  py::register_exception<advplan::FileNotFound>(m, "FileNotFound", file_not_found_bases);
   auto model = m.def_submodule("model", "Robots from URDF: kinematic chains, forward kinematics, Jacobians.");
   bind_model(model);
   auto collision = m.def_submodule("collision", "Collision checking over FCL: obstacles, validity, clearance.");
