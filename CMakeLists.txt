@@ -5,7 +5,6 @@ project(advplan VERSION 0.1.0 LANGUAGES CXX)
 
 option(ADVPLAN_BUILD_TESTS "Build the GoogleTest suite (tests/cpp)" ON)
 option(ADVPLAN_BUILD_PYTHON "Build the pybind11 extension advplan._core" ON)
-option(ADVPLAN_BUILD_BENCHMARKS "Build the C++ benchmark programs" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -20,6 +19,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fcl REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(assimp REQUIRED)
+find_package(ompl REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TINYXML REQUIRED IMPORTED_TARGET tinyxml)
 
@@ -31,13 +31,20 @@ add_library(advplan_core STATIC
   cpp/src/model/srdf.cpp
   cpp/src/model/urdf_loader.cpp
   cpp/src/collision/collision_world.cpp
+  cpp/src/kinematics/inverse_kinematics.cpp
+  cpp/src/planning/cost.cpp
+  cpp/src/planning/ompl_baseline.cpp
+  cpp/src/planning/plan_many.cpp
+  cpp/src/planning/rrt_star.cpp
 )
 target_include_directories(advplan_core
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${urdfdom_INCLUDE_DIRS})
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${urdfdom_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS})
 target_link_libraries(advplan_core
   PUBLIC Eigen3::Eigen
-  PRIVATE fcl ${urdfdom_LIBRARIES} assimp::assimp PkgConfig::TINYXML)
+  PRIVATE fcl ${urdfdom_LIBRARIES} ${OMPL_LIBRARIES} assimp::assimp PkgConfig::TINYXML)
+find_package(Threads REQUIRED)
+target_link_libraries(advplan_core PUBLIC Threads::Threads)
 target_compile_options(advplan_core PRIVATE -Wall -Wextra -Wpedantic)
 
 if(ADVPLAN_BUILD_PYTHON)
@@ -46,7 +53,8 @@ if(ADVPLAN_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     bindings/module.cpp
     bindings/model.cpp
-    bindings/collision.cpp)
+    bindings/collision.cpp
+    bindings/planning.cpp)
   target_link_libraries(_core PRIVATE advplan_core)
   target_compile_definitions(_core PRIVATE ADVPLAN_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION advplan)

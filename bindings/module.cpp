@@ -6,6 +6,7 @@ namespace py = pybind11;
 
 void bind_model(py::module_& m);
 void bind_collision(py::module_& m);
+void bind_planning(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "advplan's C++ engine. Use the `advplan` package, which re-exports what is public.";
@@ -18,4 +19,6 @@ PYBIND11_MODULE(_core, m) {
   bind_model(model);
   auto collision = m.def_submodule("collision", "Collision checking over FCL: obstacles, validity, clearance.");
   bind_collision(collision);
+  auto planning = m.def_submodule("planning", "RRT* for path-dependent costs, costs, IK goal sets, the OMPL baseline.");
+  bind_planning(planning);
 }

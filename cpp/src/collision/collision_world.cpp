@@ -74,6 +74,8 @@ class CollisionWorkspace {
   Eigen::VectorXd scratch;                                        ///< an interpolated state
 };
 
+void CollisionWorkspaceDeleter::operator()(CollisionWorkspace* ws) const { delete ws; }
+
 struct CollisionWorld::Impl {
   struct RobotShape {
     int link;
@@ -92,7 +94,7 @@ struct CollisionWorld::Impl {
   fcl::DynamicAABBTreeCollisionManagerd manager;
 
   std::mutex pool_mutex;
-  std::vector<std::unique_ptr<CollisionWorkspace>> pool;
+  std::vector<CollisionWorkspacePtr> pool;
 
   /// Poses the robot's FCL objects for q (FK included).
   void pose_robot(const RobotModel& robot, const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
@@ -127,7 +129,7 @@ struct CollisionWorld::Impl {
 
 class CollisionWorld::PooledWorkspace {
  public:
-  PooledWorkspace(const CollisionWorld& world, std::unique_ptr<CollisionWorkspace> ws)
+  PooledWorkspace(const CollisionWorld& world, CollisionWorkspacePtr ws)
       : world_(world), ws_(std::move(ws)) {}
   PooledWorkspace(const PooledWorkspace&) = delete;
   ~PooledWorkspace() {
@@ -138,7 +140,7 @@ class CollisionWorld::PooledWorkspace {
 
  private:
   const CollisionWorld& world_;
-  std::unique_ptr<CollisionWorkspace> ws_;
+  CollisionWorkspacePtr ws_;
 };
 
 CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, CollisionSettings settings)
@@ -227,8 +229,8 @@ const Shape& CollisionWorld::obstacle_shape(const std::string& name) const {
   return it->second.shape;
 }
 
-std::unique_ptr<CollisionWorkspace> CollisionWorld::make_workspace() const {
-  auto ws = std::make_unique<CollisionWorkspace>();
+CollisionWorkspacePtr CollisionWorld::make_workspace() const {
+  CollisionWorkspacePtr ws(new CollisionWorkspace);
   ws->fk = robot_->make_workspace();
   for (const auto& shape : impl_->robot_shapes) ws->objects.push_back(std::make_unique<fcl::CollisionObjectd>(shape.geometry));
   ws->scratch.resize(robot_->dof());
@@ -287,7 +289,23 @@ bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
   if (!std::isfinite(resolution) || resolution <= 0.0) {
     throw std::invalid_argument("motion check resolution must be positive and finite, got " + std::to_string(resolution));
   }
-  if (!is_valid(a, ws) || !is_valid(b, ws)) return false;  // also checks sizes and NaN
+  if (!is_valid(a, ws)) return false;  // also checks sizes and NaN
+  robot_->check_configuration(b);
+  long long states_checked = 0;
+  return is_motion_valid_from_valid(a, b, resolution, ws, states_checked);
+}
+
+bool CollisionWorld::is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
+  if (!robot_->within_limits(q)) return false;
+  impl_->pose_robot(*robot_, q, ws);
+  return !impl_->posed_robot_collides(settings_, ws);
+}
+
+bool CollisionWorld::is_motion_valid_from_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
+                                                const Eigen::Ref<const Eigen::VectorXd>& b, double resolution,
+                                                CollisionWorkspace& ws, long long& states_checked) const {
+  ++states_checked;
+  if (!is_valid_unchecked(b, ws)) return false;
   const double length = (b - a).norm();
   const auto n = static_cast<long long>(std::ceil(length / resolution));
   if (n <= 1) return true;
@@ -298,6 +316,7 @@ bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
   for (long long stride = top; stride >= 1; stride >>= 1) {
     for (long long i = stride; i < n; i += 2 * stride) {
       ws.scratch = a + (b - a) * (static_cast<double>(i) / static_cast<double>(n));
+      ++states_checked;
       impl_->pose_robot(*robot_, ws.scratch, ws);
       if (impl_->posed_robot_collides(settings_, ws)) return false;
     }

@@ -22,6 +22,10 @@ struct CollisionSettings {
 
 /// Per-thread state of collision checking (FK poses, posed FCL objects). Opaque: FCL stays in src/.
 class CollisionWorkspace;
+struct CollisionWorkspaceDeleter {
+  void operator()(CollisionWorkspace* ws) const;
+};
+using CollisionWorkspacePtr = std::unique_ptr<CollisionWorkspace, CollisionWorkspaceDeleter>;
 
 /// What one configuration touches; names, for people.
 struct CollisionReport {
@@ -67,7 +71,7 @@ class CollisionWorld {
   /// Self-collision pairs that are checked, as link indices.
   const std::vector<std::pair<int, int>>& self_collision_link_pairs() const { return self_link_pairs_; }
 
-  std::unique_ptr<CollisionWorkspace> make_workspace() const;
+  CollisionWorkspacePtr make_workspace() const;
 
   /// Within the joint limits and free of collision. Checks q (size, finite).
   bool is_valid(const Eigen::Ref<const Eigen::VectorXd>& q) const;
@@ -82,6 +86,13 @@ class CollisionWorld {
                        double resolution) const;
   bool is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
                        double resolution, CollisionWorkspace& ws) const;
+
+  /// For planners: as is_motion_valid, but `a` is known to be valid and both are known to be
+  /// well-formed, so neither is checked again; adds the number of states checked to `states_checked`.
+  bool is_motion_valid_from_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                                  double resolution, CollisionWorkspace& ws, long long& states_checked) const;
+  /// For planners: validity of a well-formed q (limits and collisions, no argument checks).
+  bool is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
 
   /// Every contact of configuration q (limits, robot–obstacle, self), by name.
   CollisionReport report(const Eigen::Ref<const Eigen::VectorXd>& q) const;

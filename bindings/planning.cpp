@@ -1,0 +1,248 @@
+#include <pybind11/eigen.h>
+#include <pybind11/functional.h>
+#include <pybind11/stl.h>
+
+#include "advplan/kinematics/inverse_kinematics.hpp"
+#include "advplan/planning/ompl_baseline.hpp"
+#include "advplan/planning/rrt_star.hpp"
+#include "numpy_io.hpp"
+
+namespace py = pybind11;
+using namespace advplan;
+using namespace advplan::bindings;
+
+namespace {
+
+/// A cost written in Python: called with the batch's prefixes as a list of (length, dof) arrays;
+/// returns one cost-to-come per prefix. Slow (the GIL, copies): for prototyping.
+class PythonCost final : public Cost {
+ public:
+  PythonCost(py::function fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  ~PythonCost() override {
+    py::gil_scoped_acquire gil;
+    fn_ = py::function();
+  }
+  std::string name() const override { return name_; }
+  void evaluate(const PrefixBatch& batch, double* out) const override {
+    py::gil_scoped_acquire gil;
+    py::list prefixes;
+    for (int i = 0; i < batch.size(); ++i) prefixes.append(py::array_t<double>(py::cast(RowMatrixXd(batch.states(i)))));
+    const ArrayD costs = py::cast<ArrayD>(fn_(prefixes));
+    if (costs.ndim() != 1 || costs.shape(0) != batch.size()) {
+      throw std::invalid_argument("PythonCost '" + name_ + "': expected " + std::to_string(batch.size()) +
+                                  " costs (one per prefix), got shape " + shape_string(costs));
+    }
+    for (int i = 0; i < batch.size(); ++i) out[i] = costs.data()[i];
+  }
+
+ private:
+  py::function fn_;
+  std::string name_;
+};
+
+RowMatrixXd as_goals(const ArrayD& goals, py::ssize_t dof) {
+  if (goals.ndim() == 1) return RowMatrixXd(as_vector(goals, "goals", dof).transpose());
+  return RowMatrixXd(as_matrix(goals, "goals", dof));
+}
+
+py::array_t<double> history_array(const std::vector<CostSample>& history) {
+  py::array_t<double> out({static_cast<py::ssize_t>(history.size()), py::ssize_t{3}});
+  auto view = out.mutable_unchecked<2>();
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    view(i, 0) = static_cast<double>(history[i].iteration);
+    view(i, 1) = history[i].time_s;
+    view(i, 2) = history[i].cost;
+  }
+  return out;
+}
+
+int joint_index(const RobotModel& robot, const py::object& joint) {
+  if (py::isinstance<py::str>(joint)) {
+    const auto names = robot.joint_names();
+    const auto name = joint.cast<std::string>();
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) throw py::value_error("unknown chain joint '" + name + "'");
+    return static_cast<int>(it - names.begin());
+  }
+  return joint.cast<int>();
+}
+
+/// Settings structs are made with keyword arguments naming their fields.
+template <class Settings>
+Settings settings_from_kwargs(const py::kwargs& kwargs, const char* type_name) {
+  py::object settings = py::cast(Settings());
+  for (const auto& [key, value] : kwargs) {
+    if (!py::hasattr(settings, key)) {
+      throw py::type_error(std::string(type_name) + ": unknown setting '" + py::str(key).template cast<std::string>() + "'");
+    }
+    py::setattr(settings, key, value);
+  }
+  return settings.cast<Settings>();
+}
+
+}  // namespace
+
+void bind_planning(py::module_& m) {
+  py::class_<Cost, std::shared_ptr<Cost>>(m, "Cost", "An objective over paths; a node's cost-to-come may depend on its whole path.")
+      .def_property_readonly("name", &Cost::name)
+      .def_property_readonly("is_additive", &Cost::is_additive, "True when the cost is a sum of edge costs.")
+      .def_property_readonly("feature_size", &Cost::feature_size)
+      .def(
+          "evaluate_path",
+          [](const Cost& cost, const ArrayD& path) {
+            const auto P = as_matrix(path, "path", -1);
+            return cost.evaluate_path(P, static_cast<int>(P.cols()));
+          },
+          py::arg("path"), "The cost of a whole path (N, dof): what a plan's reported cost must equal.");
+  py::class_<JointPathLength, Cost, std::shared_ptr<JointPathLength>>(m, "JointPathLength",
+                                                                       "Σ ‖s_{i+1} − s_i‖ in joint space (rad).")
+      .def(py::init<int>(), py::arg("dof"));
+  py::class_<CartesianPathLength, Cost, std::shared_ptr<CartesianPathLength>>(
+      m, "CartesianPathLength", "Length of the paths of key links in the model frame, summed over the links (m).")
+      .def(py::init<std::shared_ptr<const RobotModel>, const std::vector<std::string>&>(), py::arg("robot"), py::arg("links"));
+  py::class_<WeightedSumCost, Cost, std::shared_ptr<WeightedSumCost>>(m, "WeightedSumCost", "Σ weight · cost.")
+      .def(py::init<std::vector<std::pair<double, std::shared_ptr<const Cost>>>>(), py::arg("terms"),
+           "terms: a list of (weight, cost) pairs.");
+  py::class_<PythonCost, Cost, std::shared_ptr<PythonCost>>(m, "PythonCost", R"doc(
+A path-dependent cost written in Python, for prototyping: fn(prefixes) gets a list of (length, dof)
+arrays (each a path from the root) and returns one cost-to-come per prefix. Slow: every call takes
+the GIL and copies, so plans with it run one at a time whatever the thread count.)doc")
+      .def(py::init<py::function, std::string>(), py::arg("fn"), py::arg("name") = "python");
+
+  py::class_<RrtStarSettings>(m, "RrtStarSettings", "Settings of RrtStar; keyword arguments set fields.")
+      .def(py::init([](const py::kwargs& kwargs) { return settings_from_kwargs<RrtStarSettings>(kwargs, "RrtStarSettings"); }))
+      .def_readwrite("max_iterations", &RrtStarSettings::max_iterations)
+      .def_readwrite("max_time_s", &RrtStarSettings::max_time_s, "Wall-clock budget, seconds (inf: iterations only).")
+      .def_readwrite("range", &RrtStarSettings::range, "Longest edge added in one step, joint-space norm.")
+      .def_readwrite("goal_bias", &RrtStarSettings::goal_bias)
+      .def_readwrite("k_rrt", &RrtStarSettings::k_rrt, "k = k_rrt · ln(n); 0: 1.1 · e · (1 + 1/dof).")
+      .def_readwrite("max_neighbours", &RrtStarSettings::max_neighbours)
+      .def_readwrite("neighbour_radius", &RrtStarSettings::neighbour_radius, "> 0: radius rule instead of k-nearest.")
+      .def_readwrite("rewire", &RrtStarSettings::rewire)
+      .def_readwrite("resolution", &RrtStarSettings::resolution, "Motion checking step, joint-space norm.")
+      .def_readwrite("seed", &RrtStarSettings::seed)
+      .def_readwrite("stop_at_first_solution", &RrtStarSettings::stop_at_first_solution)
+      .def_readwrite("approximate_solutions", &RrtStarSettings::approximate_solutions);
+  py::enum_<PlanStatus>(m, "PlanStatus")
+      .value("invalid_start", PlanStatus::InvalidStart)
+      .value("invalid_goal", PlanStatus::InvalidGoal)
+      .value("timeout", PlanStatus::Timeout)
+      .value("approximate", PlanStatus::Approximate)
+      .value("exact", PlanStatus::Exact);
+  py::class_<PlanStats>(m, "PlanStats")
+      .def_readonly("iterations", &PlanStats::iterations)
+      .def_readonly("nodes", &PlanStats::nodes)
+      .def_readonly("states_checked", &PlanStats::states_checked, "Configurations collision-checked, motions included.")
+      .def_readonly("motion_checks", &PlanStats::motion_checks)
+      .def_readonly("cost_evaluations", &PlanStats::cost_evaluations)
+      .def_readonly("cost_batches", &PlanStats::cost_batches)
+      .def_readonly("rewires", &PlanStats::rewires)
+      .def_readonly("cost_recomputations", &PlanStats::cost_recomputations)
+      .def_readonly("valid_goals", &PlanStats::valid_goals)
+      .def_readonly("time_s", &PlanStats::time_s)
+      .def_readonly("time_nearest_s", &PlanStats::time_nearest_s)
+      .def_readonly("time_collision_s", &PlanStats::time_collision_s)
+      .def_readonly("time_cost_s", &PlanStats::time_cost_s);
+  py::class_<PlanResult>(m, "PlanResult")
+      .def_readonly("status", &PlanResult::status)
+      .def_property_readonly("path", [](const PlanResult& r) { return r.path; }, "(N, dof), start first; empty without a solution.")
+      .def_readonly("cost", &PlanResult::cost)
+      .def_readonly("goal_index", &PlanResult::goal_index, "Row of the goal set reached, or -1.")
+      .def_readonly("stats", &PlanResult::stats)
+      .def_property_readonly("cost_history", [](const PlanResult& r) { return history_array(r.cost_history); },
+                             "(M, 3): iteration, seconds, best cost, at each improvement.")
+      .def("__repr__", [](const PlanResult& r) {
+        return "<PlanResult " + std::string(to_string(r.status)) + ", cost " + std::to_string(r.cost) + ", " +
+               std::to_string(r.path.rows()) + " states, " + std::to_string(r.stats.iterations) + " iterations>";
+      });
+  py::class_<PlanningProblem>(m, "PlanningProblem", "A start, a goal set and a cost in a CollisionWorld.")
+      .def(py::init([](std::shared_ptr<CollisionWorld> world, const ArrayD& start, const ArrayD& goals, double goal_tolerance,
+                       std::shared_ptr<Cost> cost) {
+             if (!world) throw py::value_error("world is None");
+             const py::ssize_t dof = world->robot().dof();
+             PlanningProblem problem;
+             problem.start = as_vector(start, "start", dof);
+             problem.goals = as_goals(goals, dof);
+             problem.goal_tolerance = goal_tolerance;
+             problem.world = std::move(world);
+             problem.cost = std::move(cost);
+             return problem;
+           }),
+           py::arg("world"), py::arg("start"), py::arg("goals"), py::kw_only(), py::arg("goal_tolerance") = 0.01,
+           py::arg("cost") = nullptr,
+           "start (dof,); goals (G, dof) or (dof,); cost None means joint-space path length.")
+      .def_property_readonly("start", [](const PlanningProblem& p) { return p.start; })
+      .def_property_readonly("goals", [](const PlanningProblem& p) { return p.goals; })
+      .def_readonly("goal_tolerance", &PlanningProblem::goal_tolerance)
+      .def_property_readonly("world", [](const PlanningProblem& p) { return std::const_pointer_cast<CollisionWorld>(p.world); })
+      .def_property_readonly("cost", [](const PlanningProblem& p) { return std::const_pointer_cast<Cost>(p.cost); });
+  py::class_<RrtStar>(m, "RrtStar", "RRT* for path-dependent costs (see the README).")
+      .def(py::init<RrtStarSettings>(), py::arg_v("settings", RrtStarSettings(), "RrtStarSettings()"))
+      .def_property_readonly("settings", &RrtStar::settings)
+      .def(
+          "solve",
+          [](const RrtStar& planner, const PlanningProblem& problem) {
+            py::gil_scoped_release release;
+            return planner.solve(problem);
+          },
+          py::arg("problem"));
+  m.def(
+      "plan_many",
+      [](const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings, int threads) {
+        py::gil_scoped_release release;
+        return plan_many(problems, settings, threads);
+      },
+      py::arg("problems"), py::arg("settings"), py::arg("threads") = 2,
+      "Plans every problem on `threads` threads; query i is seeded from (settings.seed, i), so results do not depend on "
+      "the thread count.");
+  m.def("derive_seed", &derive_seed, py::arg("base_seed"), py::arg("index"));
+  m.def(
+      "ompl_rrtstar",
+      [](const PlanningProblem& problem, const RrtStarSettings& settings) {
+        py::gil_scoped_release release;
+        return solve_with_ompl_rrtstar(problem, settings);
+      },
+      py::arg("problem"), py::arg("settings"),
+      "The same problem solved by OMPL's RRTstar (path length only): the yardstick and the paper's naive planner.");
+
+  py::class_<IkSettings>(m, "IkSettings", "Settings of solve_ik; keyword arguments set fields.")
+      .def(py::init([](const py::kwargs& kwargs) { return settings_from_kwargs<IkSettings>(kwargs, "IkSettings"); }))
+      .def_readwrite("max_iterations", &IkSettings::max_iterations)
+      .def_readwrite("attempts", &IkSettings::attempts)
+      .def_readwrite("damping", &IkSettings::damping)
+      .def_readwrite("position_tolerance", &IkSettings::position_tolerance, "metres")
+      .def_readwrite("orientation_tolerance", &IkSettings::orientation_tolerance, "radians")
+      .def_readwrite("orientation", &IkSettings::orientation)
+      .def_readwrite("seed", &IkSettings::seed);
+  py::class_<IkResult>(m, "IkResult")
+      .def_readonly("success", &IkResult::success)
+      .def_property_readonly("q", [](const IkResult& r) { return r.q; })
+      .def_readonly("position_error", &IkResult::position_error)
+      .def_readonly("orientation_error", &IkResult::orientation_error)
+      .def_readonly("iterations", &IkResult::iterations);
+  m.def(
+      "solve_ik",
+      [](const RobotModel& robot, const std::string& link, const ArrayD& target, const ArrayD& guess,
+         const std::optional<IkSettings>& settings, const std::vector<py::object>& locked) {
+        std::vector<int> locked_indices;
+        for (const auto& joint : locked) locked_indices.push_back(joint_index(robot, joint));
+        return solve_ik(robot, robot.link_index(link), as_pose(target, "target"), as_vector(guess, "guess", robot.dof()),
+                        settings.value_or(IkSettings()), locked_indices);
+      },
+      py::arg("robot"), py::arg("link"), py::arg("target"), py::arg("guess"), py::arg("settings") = py::none(),
+      py::arg("locked") = std::vector<py::object>{},
+      "Damped least-squares IK of `link` to target (4, 4) T_model_target, within the joint limits; `locked` joints "
+      "(names or indices) keep their value from `guess`.");
+  m.def(
+      "sample_goal_set",
+      [](const CollisionWorld& world, const std::string& link, const ArrayD& target, const py::object& redundant_joint,
+         int samples, const std::optional<IkSettings>& settings) {
+        const RobotModel& robot = world.robot();
+        return sample_goal_set(world, robot.link_index(link), as_pose(target, "target"), joint_index(robot, redundant_joint),
+                               samples, settings.value_or(IkSettings()));
+      },
+      py::arg("world"), py::arg("link"), py::arg("target"), py::arg("redundant_joint"), py::arg("samples") = 20,
+      py::arg("settings") = py::none(),
+      "A goal set (K, dof) for a redundant arm: the redundant joint spread over its range, IK for the rest, only valid "
+      "solutions kept.");
+}

@@ -1,0 +1,131 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "advplan/model/robot_model.hpp"
+
+namespace advplan {
+
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+/// Candidate paths, each from the tree's root: their states and the per-state features a cost
+/// asked for (cached per tree node, so forward kinematics runs once per node).
+class PrefixBatch {
+ public:
+  PrefixBatch(int dof, int feature_size) : dof_(dof), feature_size_(feature_size) {}
+
+  int dof() const { return dof_; }
+  int feature_size() const { return feature_size_; }
+  int size() const { return static_cast<int>(offsets_.size()) - 1; }
+  /// Number of states of prefix i.
+  int length(int i) const { return offsets_[i + 1] - offsets_[i]; }
+  const double* state(int i, int j) const { return states_.data() + static_cast<std::size_t>(offsets_[i] + j) * dof_; }
+  const double* feature(int i, int j) const {
+    return features_.data() + static_cast<std::size_t>(offsets_[i] + j) * feature_size_;
+  }
+  /// All states of prefix i, as a (length × dof) row-major block.
+  Eigen::Map<const RowMatrixXd> states(int i) const { return {state(i, 0), length(i), dof_}; }
+  Eigen::Map<const RowMatrixXd> features(int i) const { return {feature(i, 0), length(i), feature_size_}; }
+
+  void clear() {
+    states_.clear();
+    features_.clear();
+    offsets_.assign(1, 0);
+  }
+  /// Appends one state to the prefix being built; end_prefix() closes it.
+  void push(const double* state, const double* feature) {
+    states_.insert(states_.end(), state, state + dof_);
+    if (feature_size_ > 0) features_.insert(features_.end(), feature, feature + feature_size_);
+    ++open_length_;
+  }
+  void end_prefix() {
+    offsets_.push_back(offsets_.back() + open_length_);
+    open_length_ = 0;
+  }
+
+ private:
+  int dof_;
+  int feature_size_;
+  int open_length_ = 0;
+  std::vector<double> states_;
+  std::vector<double> features_;
+  std::vector<int> offsets_{0};
+};
+
+/// An objective over paths: a node's cost-to-come is a function of its whole path from the root.
+///
+/// Costs that are sums of edge costs say so (is_additive) and give edge_cost: the planner then
+/// updates costs incrementally. Others are evaluated on whole prefixes, many in one call.
+/// Implementations must be thread-safe: one cost object serves every thread of plan_many.
+class Cost {
+ public:
+  virtual ~Cost() = default;
+  virtual std::string name() const = 0;
+
+  /// Values the cost wants per state (e.g. key-point positions), computed once per tree node.
+  virtual int feature_size() const { return 0; }
+  virtual void compute_features(const double* state, double* out) const;
+
+  virtual bool is_additive() const { return false; }
+  /// For additive costs: the cost of the straight edge a → b (with their features).
+  virtual double edge_cost(const double* a, const double* feature_a, const double* b, const double* feature_b) const;
+
+  /// Cost-to-come of every prefix in the batch, into out[0 … batch.size()). The default sums
+  /// edge costs (for additive costs).
+  virtual void evaluate(const PrefixBatch& batch, double* out) const;
+
+  /// The cost of one whole path (N × dof): computes features, then evaluate.
+  double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, int dof) const;
+};
+
+/// Length of the path in joint space: Σ ‖s_{i+1} − s_i‖₂ (radians, metres for prismatic joints).
+class JointPathLength final : public Cost {
+ public:
+  explicit JointPathLength(int dof) : dof_(dof) {}
+  std::string name() const override { return "joint_path_length"; }
+  bool is_additive() const override { return true; }
+  double edge_cost(const double* a, const double*, const double* b, const double*) const override;
+
+ private:
+  int dof_;
+};
+
+/// Length of the paths traced by key links in the model frame, summed over the links (metres).
+class CartesianPathLength final : public Cost {
+ public:
+  CartesianPathLength(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& links);
+  std::string name() const override { return "cartesian_path_length"; }
+  int feature_size() const override { return 3 * static_cast<int>(links_.size()); }
+  void compute_features(const double* state, double* out) const override;
+  bool is_additive() const override { return true; }
+  double edge_cost(const double*, const double* feature_a, const double*, const double* feature_b) const override;
+
+ private:
+  std::shared_ptr<const RobotModel> robot_;
+  std::vector<int> links_;
+};
+
+/// Σ weight_i · term_i. Additive when every term is.
+class WeightedSumCost final : public Cost {
+ public:
+  explicit WeightedSumCost(std::vector<std::pair<double, std::shared_ptr<const Cost>>> terms);
+  std::string name() const override;
+  int feature_size() const override { return feature_size_; }
+  void compute_features(const double* state, double* out) const override;
+  bool is_additive() const override { return additive_; }
+  double edge_cost(const double* a, const double* feature_a, const double* b, const double* feature_b) const override;
+  void evaluate(const PrefixBatch& batch, double* out) const override;
+  const std::vector<std::pair<double, std::shared_ptr<const Cost>>>& terms() const { return terms_; }
+
+ private:
+  std::vector<std::pair<double, std::shared_ptr<const Cost>>> terms_;
+  std::vector<int> feature_offsets_;
+  int feature_size_ = 0;
+  bool additive_ = true;
+};
+
+}  // namespace advplan

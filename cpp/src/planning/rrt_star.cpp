@@ -1,0 +1,467 @@
+#include "advplan/planning/rrt_star.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "planning/nearest_neighbors.hpp"
+
+namespace advplan {
+
+const char* to_string(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::InvalidStart: return "invalid_start";
+    case PlanStatus::InvalidGoal: return "invalid_goal";
+    case PlanStatus::Timeout: return "timeout";
+    case PlanStatus::Approximate: return "approximate";
+    case PlanStatus::Exact: return "exact";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+/// Adds the time of a scope to a counter.
+class ScopedTimer {
+ public:
+  explicit ScopedTimer(double& total) : total_(total), start_(Clock::now()) {}
+  ~ScopedTimer() { total_ += seconds_since(start_); }
+
+ private:
+  double& total_;
+  Clock::time_point start_;
+};
+
+void validate(const RrtStarSettings& s) {
+  auto fail = [](const std::string& message) { throw std::invalid_argument("RrtStarSettings: " + message); };
+  if (s.max_iterations <= 0) fail("max_iterations must be positive, got " + std::to_string(s.max_iterations));
+  if (!(s.max_time_s > 0)) fail("max_time_s must be positive, got " + std::to_string(s.max_time_s));
+  if (!std::isfinite(s.range) || s.range <= 0) fail("range must be positive and finite, got " + std::to_string(s.range));
+  if (!(s.goal_bias >= 0 && s.goal_bias <= 1)) fail("goal_bias must lie in [0, 1], got " + std::to_string(s.goal_bias));
+  if (!std::isfinite(s.k_rrt) || s.k_rrt < 0) fail("k_rrt must be non-negative (0: automatic), got " + std::to_string(s.k_rrt));
+  if (s.max_neighbours < 1) fail("max_neighbours must be at least 1, got " + std::to_string(s.max_neighbours));
+  if (!std::isfinite(s.neighbour_radius) || s.neighbour_radius < 0) fail("neighbour_radius must be non-negative");
+  if (!std::isfinite(s.resolution) || s.resolution <= 0) fail("resolution must be positive and finite, got " + std::to_string(s.resolution));
+}
+
+/// The search tree and everything the planner caches per node.
+struct Tree {
+  int dof;
+  int feature_size;
+  std::vector<double> states;    ///< dof per node
+  std::vector<double> features;  ///< feature_size per node
+  std::vector<int> parent;
+  std::vector<std::vector<int>> children;
+  std::vector<double> cost;
+  std::vector<char> cost_stale;  ///< an ancestor was rewired since the cost was computed
+
+  int size() const { return static_cast<int>(parent.size()); }
+  const double* state(int n) const { return states.data() + static_cast<std::size_t>(n) * dof; }
+  const double* feature(int n) const { return features.data() + static_cast<std::size_t>(n) * feature_size; }
+  Eigen::Map<const Eigen::VectorXd> q(int n) const { return {state(n), dof}; }
+
+  int add(const double* state, const double* feature, int parent_node, double node_cost) {
+    states.insert(states.end(), state, state + dof);
+    features.insert(features.end(), feature, feature + feature_size);
+    parent.push_back(parent_node);
+    children.emplace_back();
+    cost.push_back(node_cost);
+    cost_stale.push_back(0);
+    const int node = size() - 1;
+    if (parent_node >= 0) children[parent_node].push_back(node);
+    return node;
+  }
+
+  void reparent(int node, int new_parent) {
+    auto& siblings = children[parent[node]];
+    siblings.erase(std::find(siblings.begin(), siblings.end(), node));
+    parent[node] = new_parent;
+    children[new_parent].push_back(node);
+  }
+
+  /// Root → node, into `out` (node indices).
+  void path_to(int node, std::vector<int>& out) const {
+    out.clear();
+    for (int n = node; n >= 0; n = parent[n]) out.push_back(n);
+    std::reverse(out.begin(), out.end());
+  }
+};
+
+class Solver {
+ public:
+  Solver(const RrtStarSettings& settings, const PlanningProblem& problem)
+      : s_(settings),
+        p_(problem),
+        world_(*problem.world),
+        robot_(world_.robot()),
+        dof_(robot_.dof()),
+        cost_(problem.cost ? problem.cost : std::make_shared<JointPathLength>(dof_)),
+        additive_(cost_->is_additive()),
+        tree_{dof_, cost_->feature_size(), {}, {}, {}, {}, {}, {}},
+        nn_(tree_.states, dof_),
+        batch_(dof_, cost_->feature_size()),
+        ws_(world_.make_workspace()),
+        rng_(settings.seed) {
+    result_.path.resize(0, dof_);
+  }
+
+  PlanResult run();
+
+ private:
+  double uniform01() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
+  void sample(Eigen::VectorXd& out);
+  bool motion_valid(const Eigen::Ref<const Eigen::VectorXd>& from, const Eigen::Ref<const Eigen::VectorXd>& to) {
+    ScopedTimer timer(result_.stats.time_collision_s);
+    ++result_.stats.motion_checks;
+    return world_.is_motion_valid_from_valid(from, to, s_.resolution, *ws_, result_.stats.states_checked);
+  }
+  /// Appends prefix root → node (+ the extra state, if given) to batch_.
+  void push_prefix(int node, const double* extra_state, const double* extra_feature);
+  void evaluate_batch(std::vector<double>& out);
+  double edge(int from, const double* to_state, const double* to_feature) {
+    ++result_.stats.cost_evaluations;
+    return cost_->edge_cost(tree_.state(from), tree_.feature(from), to_state, to_feature);
+  }
+  void mark_subtree_stale(int node);
+  void shift_subtree_cost(int node, double delta);
+  /// Recomputes the stale costs among `nodes`, in one batch.
+  void refresh_costs(const std::vector<int>& nodes);
+  void update_best(double elapsed);
+  void neighbours_of(const double* state);
+
+  const RrtStarSettings& s_;
+  const PlanningProblem& p_;
+  const CollisionWorld& world_;
+  const RobotModel& robot_;
+  const int dof_;
+  std::shared_ptr<const Cost> cost_;
+  const bool additive_;
+  Tree tree_;
+  detail::NearestNeighbors nn_;
+  PrefixBatch batch_;
+  CollisionWorkspacePtr ws_;
+  std::mt19937_64 rng_;
+  PlanResult result_;
+  RowMatrixXd goals_;            ///< the valid goals
+  std::vector<int> goal_rows_;   ///< their rows in the problem
+  std::vector<int> goal_nodes_;  ///< nodes that reach a goal
+  std::vector<int> goal_of_node_;
+  std::vector<int> scratch_path_;
+  std::vector<std::size_t> neighbours_;
+  std::vector<int> stack_;
+  double best_cost_ = std::numeric_limits<double>::infinity();
+};
+
+void Solver::sample(Eigen::VectorXd& out) {
+  if (s_.goal_bias > 0 && uniform01() < s_.goal_bias) {
+    out = goals_.row(static_cast<Eigen::Index>(rng_() % static_cast<std::uint64_t>(goals_.rows()))).transpose();
+    return;
+  }
+  for (int i = 0; i < dof_; ++i) {
+    out[i] = robot_.lower_limits()[i] + uniform01() * (robot_.upper_limits()[i] - robot_.lower_limits()[i]);
+  }
+}
+
+void Solver::push_prefix(int node, const double* extra_state, const double* extra_feature) {
+  tree_.path_to(node, scratch_path_);
+  for (int n : scratch_path_) batch_.push(tree_.state(n), tree_.feature(n));
+  if (extra_state != nullptr) batch_.push(extra_state, extra_feature);
+  batch_.end_prefix();
+}
+
+void Solver::evaluate_batch(std::vector<double>& out) {
+  ScopedTimer timer(result_.stats.time_cost_s);
+  out.resize(static_cast<std::size_t>(batch_.size()));
+  if (batch_.size() == 0) return;
+  cost_->evaluate(batch_, out.data());
+  result_.stats.cost_evaluations += batch_.size();
+  ++result_.stats.cost_batches;
+}
+
+void Solver::mark_subtree_stale(int node) {
+  stack_.assign(tree_.children[node].begin(), tree_.children[node].end());
+  while (!stack_.empty()) {
+    const int n = stack_.back();
+    stack_.pop_back();
+    tree_.cost_stale[n] = 1;
+    stack_.insert(stack_.end(), tree_.children[n].begin(), tree_.children[n].end());
+  }
+}
+
+void Solver::shift_subtree_cost(int node, double delta) {
+  stack_.assign(tree_.children[node].begin(), tree_.children[node].end());
+  while (!stack_.empty()) {
+    const int n = stack_.back();
+    stack_.pop_back();
+    tree_.cost[n] += delta;
+    stack_.insert(stack_.end(), tree_.children[n].begin(), tree_.children[n].end());
+  }
+}
+
+void Solver::refresh_costs(const std::vector<int>& nodes) {
+  batch_.clear();
+  std::vector<int> stale;
+  for (int n : nodes) {
+    if (tree_.cost_stale[n]) {
+      stale.push_back(n);
+      push_prefix(n, nullptr, nullptr);
+    }
+  }
+  if (stale.empty()) return;
+  std::vector<double> costs;
+  evaluate_batch(costs);
+  for (std::size_t i = 0; i < stale.size(); ++i) {
+    tree_.cost[stale[i]] = costs[i];
+    tree_.cost_stale[stale[i]] = 0;
+  }
+  result_.stats.cost_recomputations += static_cast<long long>(stale.size());
+}
+
+void Solver::update_best(double elapsed) {
+  if (goal_nodes_.empty()) return;
+  if (!additive_) refresh_costs(goal_nodes_);
+  int best = -1;
+  for (int n : goal_nodes_) {
+    if (tree_.cost[n] < best_cost_ && (best < 0 || tree_.cost[n] < tree_.cost[best])) best = n;
+  }
+  if (best < 0) return;
+  best_cost_ = tree_.cost[best];
+  tree_.path_to(best, scratch_path_);
+  result_.path.resize(static_cast<Eigen::Index>(scratch_path_.size()), dof_);
+  for (std::size_t i = 0; i < scratch_path_.size(); ++i) result_.path.row(static_cast<Eigen::Index>(i)) = tree_.q(scratch_path_[i]).transpose();
+  result_.cost = best_cost_;
+  result_.goal_index = goal_of_node_[best];
+  result_.status = PlanStatus::Exact;
+  result_.cost_history.push_back({result_.stats.iterations, elapsed, best_cost_});
+}
+
+void Solver::neighbours_of(const double* state) {
+  ScopedTimer timer(result_.stats.time_nearest_s);
+  if (s_.neighbour_radius > 0) {
+    nn_.within_radius(state, s_.neighbour_radius, neighbours_);
+    return;
+  }
+  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : 1.1 * std::numbers::e * (1.0 + 1.0 / dof_);
+  const auto k = static_cast<std::size_t>(
+      std::min<double>(s_.max_neighbours, std::ceil(k_rrt * std::log(static_cast<double>(tree_.size()) + 1.0))));
+  nn_.k_nearest(state, std::max<std::size_t>(1, k), neighbours_);
+}
+
+PlanResult Solver::run() {
+  const auto start_time = Clock::now();
+  if (!world_.is_valid(p_.start, *ws_)) {
+    result_.status = PlanStatus::InvalidStart;
+    result_.stats.time_s = seconds_since(start_time);
+    return result_;
+  }
+  for (Eigen::Index g = 0; g < p_.goals.rows(); ++g) {
+    if (world_.is_valid(p_.goals.row(g).transpose(), *ws_)) goal_rows_.push_back(static_cast<int>(g));
+  }
+  result_.stats.valid_goals = static_cast<int>(goal_rows_.size());
+  if (goal_rows_.empty()) {
+    result_.status = PlanStatus::InvalidGoal;
+    result_.stats.time_s = seconds_since(start_time);
+    return result_;
+  }
+  goals_.resize(static_cast<Eigen::Index>(goal_rows_.size()), dof_);
+  for (std::size_t i = 0; i < goal_rows_.size(); ++i) goals_.row(static_cast<Eigen::Index>(i)) = p_.goals.row(goal_rows_[i]);
+
+  const int feature_size = cost_->feature_size();
+  std::vector<double> feature_new(static_cast<std::size_t>(feature_size));
+  {
+    ScopedTimer timer(result_.stats.time_cost_s);
+    cost_->compute_features(p_.start.data(), feature_new.data());
+  }
+  double root_cost = 0.0;
+  if (!additive_) {
+    batch_.clear();
+    batch_.push(p_.start.data(), feature_new.data());
+    batch_.end_prefix();
+    std::vector<double> out;
+    evaluate_batch(out);
+    root_cost = out[0];
+  }
+  tree_.add(p_.start.data(), feature_new.data(), -1, root_cost);
+  goal_of_node_.push_back(-1);
+  nn_.add(0);
+
+  Eigen::VectorXd q_rand(dof_), q_new(dof_);
+  std::vector<double> candidate_cost, rewire_cost;
+  std::vector<int> order, rewire_nodes, slots;
+  std::vector<char> motion_known;   // per neighbour: 0 unknown, 1 valid, 2 invalid
+  std::vector<long long> ancestor_stamp;
+
+  auto& stats = result_.stats;
+  double elapsed = 0.0;
+  while (stats.iterations < s_.max_iterations && (elapsed = seconds_since(start_time)) < s_.max_time_s) {
+    ++stats.iterations;
+    sample(q_rand);
+    std::size_t near;
+    {
+      ScopedTimer timer(stats.time_nearest_s);
+      near = nn_.nearest(q_rand.data());
+    }
+    const auto q_near = tree_.q(static_cast<int>(near));
+    const double distance = (q_rand - q_near).norm();
+    if (distance < 1e-12) continue;
+    q_new = distance > s_.range ? Eigen::VectorXd(q_near + (q_rand - q_near) * (s_.range / distance)) : q_rand;
+    if (!motion_valid(q_near, q_new)) continue;
+    {
+      ScopedTimer timer(stats.time_cost_s);
+      cost_->compute_features(q_new.data(), feature_new.data());
+    }
+
+    // Choose the parent: the cheapest neighbour whose motion to q_new is valid.
+    neighbours_of(q_new.data());
+    if (std::find(neighbours_.begin(), neighbours_.end(), near) == neighbours_.end()) neighbours_.push_back(near);
+    const std::size_t k = neighbours_.size();
+    candidate_cost.resize(k);
+    if (additive_) {
+      for (std::size_t i = 0; i < k; ++i) {
+        const int n = static_cast<int>(neighbours_[i]);
+        candidate_cost[i] = tree_.cost[n] + edge(n, q_new.data(), feature_new.data());
+      }
+    } else {
+      batch_.clear();
+      for (std::size_t n : neighbours_) push_prefix(static_cast<int>(n), q_new.data(), feature_new.data());
+      evaluate_batch(candidate_cost);
+    }
+    order.resize(k);
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return candidate_cost[a] < candidate_cost[b]; });
+    motion_known.assign(k, 0);
+    int parent_slot = -1;
+    for (int slot : order) {
+      const int n = static_cast<int>(neighbours_[slot]);
+      const bool valid = n == static_cast<int>(near) || motion_valid(tree_.q(n), q_new);
+      motion_known[slot] = valid ? 1 : 2;
+      if (valid) {
+        parent_slot = slot;
+        break;
+      }
+    }
+    assert(parent_slot >= 0);  // the nearest node's motion was checked above
+    const int parent = static_cast<int>(neighbours_[parent_slot]);
+    const int node = tree_.add(q_new.data(), feature_new.data(), parent, candidate_cost[parent_slot]);
+    goal_of_node_.push_back(-1);
+    {
+      ScopedTimer timer(stats.time_nearest_s);
+      nn_.add(static_cast<std::size_t>(node));
+    }
+    stats.nodes = tree_.size();
+    for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
+      if ((goals_.row(g).transpose() - q_new).norm() <= p_.goal_tolerance) {
+        goal_of_node_[node] = goal_rows_[static_cast<std::size_t>(g)];
+        goal_nodes_.push_back(node);
+        break;
+      }
+    }
+
+    if (s_.rewire) {
+      // Rewire: neighbours that get cheaper through the new node. Its ancestors are excluded,
+      // since with path-dependent costs (increments may be negative) they could otherwise
+      // qualify and close a cycle.
+      ancestor_stamp.resize(static_cast<std::size_t>(tree_.size()), -1);
+      for (int a = parent; a >= 0; a = tree_.parent[a]) ancestor_stamp[a] = stats.iterations;
+      rewire_nodes.clear();
+      slots.clear();
+      for (std::size_t slot = 0; slot < k; ++slot) {
+        const int n = static_cast<int>(neighbours_[slot]);
+        if (ancestor_stamp[n] == stats.iterations) continue;
+        rewire_nodes.push_back(n);
+        slots.push_back(static_cast<int>(slot));
+      }
+      rewire_cost.resize(rewire_nodes.size());
+      if (additive_) {
+        for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
+          rewire_cost[i] = tree_.cost[node] + cost_->edge_cost(q_new.data(), feature_new.data(), tree_.state(rewire_nodes[i]),
+                                                               tree_.feature(rewire_nodes[i]));
+        }
+        stats.cost_evaluations += static_cast<long long>(rewire_nodes.size());
+      } else if (!rewire_nodes.empty()) {
+        refresh_costs(rewire_nodes);
+        batch_.clear();
+        for (int n : rewire_nodes) push_prefix(node, tree_.state(n), tree_.feature(n));
+        evaluate_batch(rewire_cost);
+      }
+      for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
+        const int n = rewire_nodes[i];
+        if (!(rewire_cost[i] < tree_.cost[n] - 1e-12)) continue;
+        const int slot = slots[i];
+        if (motion_known[slot] == 0) motion_known[slot] = motion_valid(q_new, tree_.q(n)) ? 1 : 2;
+        if (motion_known[slot] != 1) continue;
+        const double delta = rewire_cost[i] - tree_.cost[n];
+        tree_.reparent(n, node);
+        tree_.cost[n] = rewire_cost[i];
+        tree_.cost_stale[n] = 0;
+        ++stats.rewires;
+        if (additive_) {
+          shift_subtree_cost(n, delta);
+        } else {
+          mark_subtree_stale(n);
+        }
+      }
+    }
+    update_best(elapsed);
+    if (s_.stop_at_first_solution && result_.status == PlanStatus::Exact) break;
+  }
+
+  if (result_.status != PlanStatus::Exact && s_.approximate_solutions) {
+    // The node nearest to any goal, and its path.
+    int best = 0;
+    double best_distance = std::numeric_limits<double>::infinity();
+    for (int n = 0; n < tree_.size(); ++n) {
+      for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
+        const double d = (goals_.row(g).transpose() - tree_.q(n)).norm();
+        if (d < best_distance) {
+          best_distance = d;
+          best = n;
+          result_.goal_index = goal_rows_[static_cast<std::size_t>(g)];
+        }
+      }
+    }
+    if (!additive_) refresh_costs({best});
+    tree_.path_to(best, scratch_path_);
+    result_.path.resize(static_cast<Eigen::Index>(scratch_path_.size()), dof_);
+    for (std::size_t i = 0; i < scratch_path_.size(); ++i) result_.path.row(static_cast<Eigen::Index>(i)) = tree_.q(scratch_path_[i]).transpose();
+    result_.cost = tree_.cost[best];
+    result_.status = PlanStatus::Approximate;
+  }
+  stats.nodes = tree_.size();
+  stats.time_s = seconds_since(start_time);
+  return result_;
+}
+
+}  // namespace
+
+PlanResult RrtStar::solve(const PlanningProblem& problem) const {
+  validate(settings_);
+  if (!problem.world) throw std::invalid_argument("PlanningProblem: world is null");
+  const RobotModel& robot = problem.world->robot();
+  try {
+    robot.check_configuration(problem.start);
+  } catch (const std::invalid_argument& error) {
+    throw std::invalid_argument(std::string("PlanningProblem: start: ") + error.what());
+  }
+  if (problem.goals.rows() == 0) throw std::invalid_argument("PlanningProblem: the goal set is empty");
+  if (problem.goals.cols() != robot.dof()) {
+    throw std::invalid_argument("PlanningProblem: goals have " + std::to_string(problem.goals.cols()) + " columns, expected " +
+                                std::to_string(robot.dof()));
+  }
+  if (!problem.goals.allFinite()) throw std::invalid_argument("PlanningProblem: goals contain NaN or infinity");
+  if (!std::isfinite(problem.goal_tolerance) || problem.goal_tolerance < 0) {
+    throw std::invalid_argument("PlanningProblem: goal_tolerance must be non-negative and finite");
+  }
+  return Solver(settings_, problem).run();
+}
+
+}  // namespace advplan

@@ -1,0 +1,206 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import advplan
+from advplan import planar
+
+
+def box_robot(dof: int, half_width: float = 5.0) -> advplan.RobotModel:
+    """A point in a dof-D box: prismatic joints, no geometry (every state valid)."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(dof + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="prismatic"><parent link="l{i}"/><child link="l{i + 1}"/><axis xyz="1 0 0"/>'
+        f'<limit lower="{-half_width}" upper="{half_width}" effort="1" velocity="1"/></joint>' for i in range(dof))
+    return advplan.RobotModel.from_urdf_string(f'<robot name="box{dof}">{links}{joints}</robot>')
+
+
+def squared_length(prefixes: list[np.ndarray]) -> np.ndarray:
+    """(Σ‖Δs‖)²: path dependent — a prefix's increment depends on the length before it."""
+    return np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() ** 2 for p in prefixes])
+
+
+@pytest.fixture(scope="module")
+def maze() -> tuple[advplan.CollisionWorld, np.ndarray, np.ndarray]:
+    robot = planar.disk_robot(0.2, (0, 10, 0, 10))
+    world = advplan.CollisionWorld(robot)
+    planar.add_circle(world, "c1", (5.0, 5.0), 1.5)
+    planar.add_circle(world, "c2", (2.5, 7.0), 1.0)
+    planar.add_polygon(world, "wall", np.array([[6.0, 0.0], [7.0, 0.0], [7.0, 4.0], [6.0, 4.0]]))
+    return world, np.array([1.0, 1.0]), np.array([9.0, 9.0])
+
+
+def check_path(world: advplan.CollisionWorld, problem: advplan.PlanningProblem, result: advplan.PlanResult,
+               resolution: float) -> None:
+    path = result.path
+    assert result.status == advplan.PlanStatus.exact
+    np.testing.assert_array_equal(path[0], problem.start)
+    assert np.linalg.norm(path[-1] - problem.goals[result.goal_index]) <= problem.goal_tolerance
+    for a, b in zip(path[:-1], path[1:]):
+        assert world.is_motion_valid(a, b, resolution)
+
+
+def test_planar_maze_path_is_valid_and_cost_exact(maze) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    settings = advplan.RrtStarSettings(max_iterations=3000, range=1.0, resolution=0.05, seed=3)
+    result = advplan.RrtStar(settings).solve(problem)
+    check_path(world, problem, result, 0.05)
+    assert result.cost == pytest.approx(advplan.JointPathLength(2).evaluate_path(result.path), rel=1e-12)
+    history = result.cost_history
+    assert len(history) >= 2 and np.all(np.diff(history[:, 2]) <= 0), "anytime cost must never increase"
+    assert np.all(np.diff(history[:, 0]) > 0)
+
+
+def test_same_seed_same_result(maze) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    settings = advplan.RrtStarSettings(max_iterations=1500, range=1.0, resolution=0.05, seed=11)
+    a, b = advplan.RrtStar(settings).solve(problem), advplan.RrtStar(settings).solve(problem)
+    np.testing.assert_array_equal(a.path, b.path)
+    assert a.cost == b.cost and a.stats.nodes == b.stats.nodes and a.stats.rewires == b.stats.rewires
+    settings.seed = 12
+    assert not np.array_equal(advplan.RrtStar(settings).solve(problem).path, a.path)
+
+
+@pytest.mark.parametrize("dof,iterations", [(2, 4000), (7, 30000)])
+def test_free_space_converges_to_the_straight_line(dof: int, iterations: int) -> None:
+    world = advplan.CollisionWorld(box_robot(dof))
+    start, goal = np.full(dof, -4.0), np.full(dof, 4.0)
+    problem = advplan.PlanningProblem(world, start, goal)
+    # In 7-D the default k = 3.4 ln n stalls near 6 % above the optimum; more neighbours converge.
+    settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, goal_bias=0.05, seed=1,
+                                       k_rrt=10.0, max_neighbours=100, resolution=0.5)
+    result = advplan.RrtStar(settings).solve(problem)
+    straight = np.linalg.norm(goal - start)
+    assert result.status == advplan.PlanStatus.exact
+    assert result.cost / straight - 1 < 0.02, f"{result.cost:.4f} vs straight {straight:.4f}"
+
+
+def test_path_dependent_cost_stays_exact(maze) -> None:
+    world, start, goal = maze
+    cost = advplan.PythonCost(squared_length, "squared_length")
+    problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+    settings = advplan.RrtStarSettings(max_iterations=800, range=1.0, resolution=0.05, seed=5)
+    result = advplan.RrtStar(settings).solve(problem)
+    check_path(world, problem, result, 0.05)
+    assert result.stats.rewires > 0 and result.stats.cost_recomputations > 0
+    fresh = cost.evaluate_path(result.path)
+    assert result.cost == pytest.approx(fresh, rel=1e-12)
+    # An edge-additive accounting (the sum of each edge's own cost) is measurably different.
+    edge_sum = sum(squared_length([result.path[i:i + 2]])[0] for i in range(len(result.path) - 1))
+    assert abs(edge_sum - fresh) > 0.1 * fresh
+    assert np.all(np.diff(result.cost_history[:, 2]) <= 0)
+
+
+def test_weighted_and_cartesian_costs(arm: advplan.RobotModel) -> None:
+    world = advplan.CollisionWorld(arm)
+    cartesian = advplan.CartesianPathLength(arm, ["elbow", "hand"])
+    cost = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (2.0, cartesian)])
+    assert cost.is_additive and cost.feature_size == 6
+    start, goal = np.array([0.5, 0.3, 0, 0.3, 0, 0, 0]), np.array([0.2, 1.2, 0.3, 1.0, 0, 0, 0])
+    problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+    result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=1000, seed=2)).solve(problem)
+    assert result.status == advplan.PlanStatus.exact
+    assert result.cost == pytest.approx(cost.evaluate_path(result.path), rel=1e-9)
+    hand = arm.link_positions(result.path, ["elbow", "hand"])
+    by_hand = np.linalg.norm(np.diff(hand, axis=0), axis=2).sum()
+    joint = np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum()
+    assert result.cost == pytest.approx(joint + 2.0 * by_hand, rel=1e-9)
+
+
+def test_plan_many_is_independent_of_threads(maze) -> None:
+    world, start, goal = maze
+    rng = np.random.default_rng(0)
+    problems = []
+    while len(problems) < 6:
+        a, b = rng.uniform(0, 10, 2), rng.uniform(0, 10, 2)
+        if world.is_valid(a) and world.is_valid(b):
+            problems.append(advplan.PlanningProblem(world, a, b))
+    settings = advplan.RrtStarSettings(max_iterations=500, range=1.0, resolution=0.05, seed=9)
+    one = advplan.plan_many(problems, settings, threads=1)
+    three = advplan.plan_many(problems, settings, threads=3)
+    for i, (x, y) in enumerate(zip(one, three)):
+        np.testing.assert_array_equal(x.path, y.path)
+        assert x.cost == y.cost
+        single = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=500, range=1.0, resolution=0.05,
+                                                         seed=advplan.derive_seed(9, i))).solve(problems[i])
+        np.testing.assert_array_equal(single.path, x.path)
+
+
+def test_bad_input_gives_status_or_clear_error(maze) -> None:
+    world, start, goal = maze
+    planner = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=100))
+    inside = np.array([5.0, 5.0])
+    assert planner.solve(advplan.PlanningProblem(world, inside, goal)).status == advplan.PlanStatus.invalid_start
+    assert planner.solve(advplan.PlanningProblem(world, np.array([-1.0, 1.0]), goal)).status == \
+        advplan.PlanStatus.invalid_start
+    both_bad = np.array([inside, [11.0, 5.0]])
+    result = planner.solve(advplan.PlanningProblem(world, start, both_bad))
+    assert result.status == advplan.PlanStatus.invalid_goal and result.path.shape == (0, 2)
+    partly = planner.solve(advplan.PlanningProblem(world, start, np.array([inside, goal])))
+    assert partly.stats.valid_goals == 1
+    with pytest.raises(ValueError, match=r"start: expected shape \(2,\), got \(3,\)"):
+        advplan.PlanningProblem(world, np.zeros(3), goal)
+    with pytest.raises(ValueError, match=r"goals: expected shape \(N, 2\), got \(0, 3\)"):
+        advplan.PlanningProblem(world, start, np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="goal set is empty"):
+        planner.solve(advplan.PlanningProblem(world, start, np.zeros((0, 2))))
+    with pytest.raises(ValueError, match="start: configuration entry 0 .* is nan"):
+        planner.solve(advplan.PlanningProblem(world, np.array([np.nan, 1.0]), goal))
+    with pytest.raises(ValueError, match="max_time_s must be positive"):
+        advplan.RrtStar(advplan.RrtStarSettings(max_time_s=0.0)).solve(advplan.PlanningProblem(world, start, goal))
+    with pytest.raises(ValueError, match="max_iterations must be positive"):
+        advplan.RrtStar(advplan.RrtStarSettings(max_iterations=0)).solve(advplan.PlanningProblem(world, start, goal))
+    with pytest.raises(TypeError, match="unknown setting 'max_iteration'"):
+        advplan.RrtStarSettings(max_iteration=5)
+    short = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=3, goal_bias=0.0, range=0.1))
+    assert short.solve(advplan.PlanningProblem(world, start, goal)).status == advplan.PlanStatus.timeout
+    approx = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=3, goal_bias=0.0, range=0.1,
+                                                     approximate_solutions=True))
+    assert approx.solve(advplan.PlanningProblem(world, start, goal)).status == advplan.PlanStatus.approximate
+    bad_cost = advplan.PythonCost(lambda prefixes: np.zeros(len(prefixes) + 1), "wrong_length")
+    with pytest.raises(ValueError, match="expected .* costs"):
+        planner.solve(advplan.PlanningProblem(world, start, goal, cost=bad_cost))
+
+
+def test_ompl_baseline_solves_the_same_problem(maze) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    settings = advplan.RrtStarSettings(max_iterations=2000, max_time_s=5.0, range=1.0, resolution=0.05)
+    result = advplan.ompl_rrtstar(problem, settings)
+    check_path(world, problem, result, 0.05)
+    assert result.cost == pytest.approx(advplan.JointPathLength(2).evaluate_path(result.path), rel=1e-9)
+    with pytest.raises(ValueError, match="path length only"):
+        advplan.ompl_rrtstar(advplan.PlanningProblem(world, start, goal, cost=advplan.PythonCost(squared_length)),
+                             settings)
+
+
+@pytest.mark.parametrize("robot_name,link,joint,reference", [
+    ("arm", "hand", "shoulder_0", [0.3, 1.0, 0.2, 1.0, 0.1, 0.2, 0.1]),
+    ("panda", "panda_link7", "panda_joint1", [0.3, -0.4, 0.2, -2.0, 0.1, 1.6, 0.5]),
+])
+def test_goal_sets_reach_the_pose_and_spread(request: pytest.FixtureRequest, robot_name: str, link: str,
+                                             joint: str, reference: list[float]) -> None:
+    robot: advplan.RobotModel = request.getfixturevalue(robot_name)
+    world = advplan.CollisionWorld(robot)
+    reference = np.array(reference)
+    assert world.is_valid(reference)
+    target = robot.link_pose(reference, link)
+    ik = advplan.solve_ik(robot, link, target, (robot.lower_limits + robot.upper_limits) / 2)
+    assert ik.success and ik.position_error < 1e-4 and ik.orientation_error < 1e-3
+    np.testing.assert_allclose(robot.link_pose(ik.q, link), target, atol=1e-3)
+    assert np.all(ik.q >= robot.lower_limits) and np.all(ik.q <= robot.upper_limits)
+    goals = advplan.sample_goal_set(world, link, target, joint, samples=20)
+    assert len(goals) >= 8, f"only {len(goals)} of 20 goal configurations were valid"
+    j = robot.joint_names.index(joint)
+    for q in goals:
+        assert world.is_valid(q)
+        pose = robot.link_pose(q, link)
+        assert np.linalg.norm(pose[:3, 3] - target[:3, 3]) < 1e-4
+        np.testing.assert_allclose(pose[:3, :3], target[:3, :3], atol=2e-3)
+    spread = (goals[:, j].max() - goals[:, j].min()) / (robot.upper_limits[j] - robot.lower_limits[j])
+    assert spread > 0.3, f"the goal set covers only {spread:.0%} of {joint}'s range"
+    with pytest.raises(ValueError, match="unknown chain joint 'elbow_9'"):
+        advplan.sample_goal_set(world, link, target, "elbow_9")
