@@ -83,8 +83,12 @@ if(ADVPLAN_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_executable(advplan_tests
     tests/cpp/test_robot_model.cpp
-    tests/cpp/test_collision_world.cpp)
+    tests/cpp/test_collision_world.cpp
+    tests/cpp/test_planning.cpp)
   target_link_libraries(advplan_tests PRIVATE advplan_core GTest::gtest_main)
+  # White-box tests of internals (nearest neighbours) include cpp/src.
+  target_include_directories(advplan_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(advplan_tests PRIVATE ${OMPL_LIBRARIES})
   target_compile_definitions(advplan_tests PRIVATE
     ADVPLAN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     ADVPLAN_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")

@@ -43,6 +43,17 @@ Make one with Shape.sphere, .box, .cylinder, .capsule, .mesh or .mesh_file. Metr
       .def_property_readonly("type", [](const Shape& shape) { return std::string(to_string(shape.type)); })
       .def_property_readonly("size", [](const Shape& shape) { return Eigen::Vector3d(shape.size); },
                              "sphere: (r, 0, 0); box: (x, y, z); cylinder, capsule: (r, length, 0); mesh: 0.")
+      .def_property_readonly(
+          "vertices",
+          [](const Shape& shape) { return shape.mesh ? RowMatrixXd(shape.mesh->vertices) : RowMatrixXd(0, 3); },
+          "(V, 3) mesh vertices in the shape frame, metres; empty for primitives.")
+      .def_property_readonly(
+          "triangles",
+          [](const Shape& shape) {
+            using Triangles = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;
+            return shape.mesh ? Triangles(shape.mesh->triangles) : Triangles(0, 3);
+          },
+          "(M, 3) vertex indices of the mesh's triangles; empty for primitives.")
       .def("__repr__", [](const Shape& shape) {
         return "<Shape " + std::string(to_string(shape.type)) +
                (shape.type == ShapeType::Mesh ? " (" + std::to_string(shape.mesh->triangles.rows()) + " triangles)" : "") + ">";

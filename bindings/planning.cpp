@@ -115,9 +115,10 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readwrite("max_time_s", &RrtStarSettings::max_time_s, "Wall-clock budget, seconds (inf: iterations only).")
       .def_readwrite("range", &RrtStarSettings::range, "Longest edge added in one step, joint-space norm.")
       .def_readwrite("goal_bias", &RrtStarSettings::goal_bias)
-      .def_readwrite("k_rrt", &RrtStarSettings::k_rrt, "k = k_rrt · ln(n); 0: 1.1 · e · (1 + 1/dof).")
+      .def_readwrite("k_rrt", &RrtStarSettings::k_rrt, "k = min(max_neighbours, k_rrt · ln n); 0: 1.1 · e · (1 + 1/dof).")
       .def_readwrite("max_neighbours", &RrtStarSettings::max_neighbours)
-      .def_readwrite("neighbour_radius", &RrtStarSettings::neighbour_radius, "> 0: radius rule instead of k-nearest.")
+      .def_readwrite("neighbour_radius", &RrtStarSettings::neighbour_radius,
+                     "Connection radius: neighbours are the k nearest within it; 0: `range` (OMPL's rule); inf: unbounded.")
       .def_readwrite("rewire", &RrtStarSettings::rewire)
       .def_readwrite("resolution", &RrtStarSettings::resolution, "Motion checking step, joint-space norm.")
       .def_readwrite("seed", &RrtStarSettings::seed)

@@ -10,12 +10,34 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="advplan", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     commands.add_parser("demo", help="load the human arm, show forward kinematics and collision checks")
+    maze = commands.add_parser("maze", help="plan across the planar example maze and draw it (PNG)")
+    maze.add_argument("--out", default="maze.png", help="PNG to write")
+    maze.add_argument("--iterations", type=int, default=5000)
+    maze.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
     if args.command == "demo":
         from advplan.demo import run
 
         run()
+    elif args.command == "maze":
+        _maze(args.out, args.iterations, args.seed)
     return 0
+
+
+def _maze(out: str, iterations: int, seed: int) -> None:
+    import advplan
+    from advplan import planar, plots
+
+    world, start, goal = planar.example_maze()
+    problem = advplan.PlanningProblem(world, start, goal)
+    settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, resolution=0.05, seed=seed)
+    ours = advplan.RrtStar(settings).solve(problem)
+    ompl = advplan.ompl_rrtstar(problem, settings)
+    paths = {f"advplan RRT* ({ours.stats.time_s * 1e3:.0f} ms)": ours.path,
+             f"OMPL RRTstar ({ompl.stats.time_s * 1e3:.0f} ms)": ompl.path}
+    written = plots.planar_scene(world, {k: v for k, v in paths.items() if len(v)}, out,
+                                 title=f"planar maze, {iterations} iterations, path length cost")
+    print(f"advplan: {ours}\nOMPL:    {ompl}\nwrote {written}")
 
 
 if __name__ == "__main__":

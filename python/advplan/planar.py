@@ -60,3 +60,12 @@ def prism(polygon: np.ndarray) -> Shape:
 
 def add_polygon(world: CollisionWorld, name: str, polygon: np.ndarray) -> None:
     world.add_obstacle(name, prism(polygon), np.eye(4))
+
+
+def example_maze() -> tuple[CollisionWorld, np.ndarray, np.ndarray]:
+    """A 10 m × 10 m room with two round pillars and a wall, start bottom left, goal top right."""
+    world = CollisionWorld(disk_robot(0.2, (0.0, 10.0, 0.0, 10.0)))
+    add_circle(world, "pillar_1", (5.0, 5.0), 1.5)
+    add_circle(world, "pillar_2", (2.5, 7.0), 1.0)
+    add_polygon(world, "wall", np.array([[6.0, 0.0], [7.0, 0.0], [7.0, 4.0], [6.0, 4.0]]))
+    return world, np.array([1.0, 1.0]), np.array([9.0, 9.0])

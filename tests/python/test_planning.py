@@ -23,12 +23,7 @@ def squared_length(prefixes: list[np.ndarray]) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def maze() -> tuple[advplan.CollisionWorld, np.ndarray, np.ndarray]:
-    robot = planar.disk_robot(0.2, (0, 10, 0, 10))
-    world = advplan.CollisionWorld(robot)
-    planar.add_circle(world, "c1", (5.0, 5.0), 1.5)
-    planar.add_circle(world, "c2", (2.5, 7.0), 1.0)
-    planar.add_polygon(world, "wall", np.array([[6.0, 0.0], [7.0, 0.0], [7.0, 4.0], [6.0, 4.0]]))
-    return world, np.array([1.0, 1.0]), np.array([9.0, 9.0])
+    return planar.example_maze()
 
 
 def check_path(world: advplan.CollisionWorld, problem: advplan.PlanningProblem, result: advplan.PlanResult,
@@ -69,9 +64,10 @@ def test_free_space_converges_to_the_straight_line(dof: int, iterations: int) ->
     world = advplan.CollisionWorld(box_robot(dof))
     start, goal = np.full(dof, -4.0), np.full(dof, 4.0)
     problem = advplan.PlanningProblem(world, start, goal)
-    # In 7-D the default k = 3.4 ln n stalls near 6 % above the optimum; more neighbours converge.
+    # Neighbours limited to `range` (the default, OMPL's rule) converge slowly in 7-D; the plain
+    # k-nearest rule with more neighbours gets within 2 %.
     settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, goal_bias=0.05, seed=1,
-                                       k_rrt=10.0, max_neighbours=100, resolution=0.5)
+                                       neighbour_radius=np.inf, k_rrt=10.0, max_neighbours=100, resolution=0.5)
     result = advplan.RrtStar(settings).solve(problem)
     straight = np.linalg.norm(goal - start)
     assert result.status == advplan.PlanStatus.exact
@@ -204,3 +200,11 @@ def test_goal_sets_reach_the_pose_and_spread(request: pytest.FixtureRequest, rob
     assert spread > 0.3, f"the goal set covers only {spread:.0%} of {joint}'s range"
     with pytest.raises(ValueError, match="unknown chain joint 'elbow_9'"):
         advplan.sample_goal_set(world, link, target, "elbow_9")
+
+
+def test_maze_command_draws_a_png(tmp_path) -> None:
+    from advplan.cli import main
+
+    out = tmp_path / "maze.png"
+    assert main(["maze", "--out", str(out), "--iterations", "800"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000

@@ -80,7 +80,18 @@ void RobotModel::forward_kinematics_unchecked(const Eigen::Ref<const Eigen::Vect
     switch (joint.type) {
       case JointType::Fixed: break;
       case JointType::Revolute:
-      case JointType::Continuous: T.rotate(Eigen::AngleAxisd(position, joint.axis)); break;
+      case JointType::Continuous:
+        if (joint.axis_index < 0) {
+          T.rotate(Eigen::AngleAxisd(position, joint.axis));
+        } else {
+          // Rotation about a coordinate axis: rotate the two other columns in place.
+          const double c = std::cos(position), s = joint.axis_sign * std::sin(position);
+          const int a = (joint.axis_index + 1) % 3, b = (joint.axis_index + 2) % 3;
+          const Eigen::Vector3d col_a = T.linear().col(a), col_b = T.linear().col(b);
+          T.linear().col(a) = c * col_a + s * col_b;
+          T.linear().col(b) = c * col_b - s * col_a;
+        }
+        break;
       case JointType::Prismatic: T.translate(position * joint.axis); break;
     }
   }

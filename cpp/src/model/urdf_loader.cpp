@@ -204,6 +204,12 @@ RobotModel UrdfLoader::load(const std::string& xml, const std::string& source, c
           throw Error(source + ": joint '" + joint.name + "' has a zero or non-finite axis");
         }
         joint.axis = axis.normalized();
+        for (int i = 0; i < 3; ++i) {
+          if (std::abs(joint.axis[i]) == 1.0) {
+            joint.axis_index = i;
+            joint.axis_sign = joint.axis[i];
+          }
+        }
       }
       if (joint.type == JointType::Continuous) {
         joint.lower = -std::numbers::pi;

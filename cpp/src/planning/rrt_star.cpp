@@ -49,7 +49,7 @@ void validate(const RrtStarSettings& s) {
   if (!(s.goal_bias >= 0 && s.goal_bias <= 1)) fail("goal_bias must lie in [0, 1], got " + std::to_string(s.goal_bias));
   if (!std::isfinite(s.k_rrt) || s.k_rrt < 0) fail("k_rrt must be non-negative (0: automatic), got " + std::to_string(s.k_rrt));
   if (s.max_neighbours < 1) fail("max_neighbours must be at least 1, got " + std::to_string(s.max_neighbours));
-  if (!std::isfinite(s.neighbour_radius) || s.neighbour_radius < 0) fail("neighbour_radius must be non-negative");
+  if (!(s.neighbour_radius >= 0)) fail("neighbour_radius must be non-negative (0: range, inf: unbounded)");
   if (!std::isfinite(s.resolution) || s.resolution <= 0) fail("resolution must be positive and finite, got " + std::to_string(s.resolution));
 }
 
@@ -246,14 +246,18 @@ void Solver::update_best(double elapsed) {
 
 void Solver::neighbours_of(const double* state) {
   ScopedTimer timer(result_.stats.time_nearest_s);
-  if (s_.neighbour_radius > 0) {
-    nn_.within_radius(state, s_.neighbour_radius, neighbours_);
+  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : 1.1 * std::numbers::e * (1.0 + 1.0 / dof_);
+  const auto k = std::max<std::size_t>(1, static_cast<std::size_t>(std::min<double>(
+                                              s_.max_neighbours, std::ceil(k_rrt * std::log(tree_.size() + 1.0)))));
+  if (std::isinf(s_.neighbour_radius)) {
+    nn_.k_nearest(state, k, neighbours_);
     return;
   }
-  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : 1.1 * std::numbers::e * (1.0 + 1.0 / dof_);
-  const auto k = static_cast<std::size_t>(
-      std::min<double>(s_.max_neighbours, std::ceil(k_rrt * std::log(static_cast<double>(tree_.size()) + 1.0))));
-  nn_.k_nearest(state, std::max<std::size_t>(1, k), neighbours_);
+  // The k nearest within the connection radius (by default `range`, as in OMPL's k-nearest RRT*,
+  // which bounds motion checks): one radius query, sorted, truncated to k. In sparse 7-D trees
+  // that is far cheaper than a k-nearest query that must reach k points.
+  nn_.within_radius(state, s_.neighbour_radius > 0 ? s_.neighbour_radius : s_.range, neighbours_);
+  if (neighbours_.size() > k) neighbours_.resize(k);
 }
 
 PlanResult Solver::run() {

@@ -24,6 +24,9 @@ struct Joint {
   int child_link = -1;
   Eigen::Isometry3d T_parent_joint = Eigen::Isometry3d::Identity();  ///< joint frame in the parent link
   Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();                    ///< unit axis in the joint frame
+  /// 0, 1, 2 when the axis is ±x, ±y, ±z (FK then builds the rotation directly), else -1.
+  int axis_index = -1;
+  double axis_sign = 1.0;
   /// Position limits (rad or m). A continuous joint gets [-pi, pi] as its sampling range.
   double lower = 0.0;
   double upper = 0.0;

@@ -25,9 +25,11 @@ struct RrtStarSettings {
   double max_time_s = std::numeric_limits<double>::infinity();  ///< wall-clock budget
   double range = 0.5;              ///< longest edge added in one step (joint-space norm)
   double goal_bias = 0.05;         ///< probability of sampling a goal configuration
-  double k_rrt = 0.0;              ///< k = k_rrt · ln(n); 0: 1.1 · e · (1 + 1/dof)
-  int max_neighbours = 64;         ///< cap on k
-  double neighbour_radius = 0.0;   ///< > 0: every node within this radius instead of k-nearest
+  /// Neighbours (choose-parent and rewire candidates): the k = min(max_neighbours, k_rrt · ln n)
+  /// nearest nodes within the connection radius.
+  double k_rrt = 0.0;              ///< 0: 1.1 · e · (1 + 1/dof)
+  int max_neighbours = 64;
+  double neighbour_radius = 0.0;   ///< connection radius; 0: `range`; inf: unbounded (plain k-nearest)
   bool rewire = true;
   double resolution = 0.01;        ///< motion checking step (joint-space norm)
   std::uint64_t seed = 1;
