@@ -22,6 +22,7 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/core.py
+	$(PY) benchmarks/planners.py
 
 setup: system-deps $(VENV)/.installed
 

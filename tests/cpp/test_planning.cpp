@@ -37,3 +37,100 @@ TEST(NearestNeighbors, MatchesBruteForceWhileGrowing) {
     ASSERT_EQ(found.size(), k);
   }
 }
+
+#include <cmath>
+
+#include "advplan/collision/collision_world.hpp"
+#include "advplan/planning/rrt_star.hpp"
+
+namespace {
+
+using namespace advplan;
+
+/// (Σ‖Δs‖)²: a prefix's increment depends on the length before it, so it is not edge-additive.
+class SquaredLength final : public Cost {
+ public:
+  std::string name() const override { return "squared_length"; }
+  void evaluate(const PrefixBatch& batch, double* out) const override {
+    for (int i = 0; i < batch.size(); ++i) {
+      const auto states = batch.states(i);
+      double length = 0;
+      for (Eigen::Index j = 1; j < states.rows(); ++j) length += (states.row(j) - states.row(j - 1)).norm();
+      out[i] = length * length;
+    }
+  }
+};
+
+std::shared_ptr<const CollisionWorld> disk_world() {
+  const char* urdf = R"(<robot name="disk"><link name="plane"/><link name="sx"/>
+    <link name="disk"><collision><geometry><cylinder radius="0.2" length="0.1"/></geometry></collision></link>
+    <joint name="x" type="prismatic"><parent link="plane"/><child link="sx"/><axis xyz="1 0 0"/>
+      <limit lower="0" upper="10" effort="1" velocity="1"/></joint>
+    <joint name="y" type="prismatic"><parent link="sx"/><child link="disk"/><axis xyz="0 1 0"/>
+      <limit lower="0" upper="10" effort="1" velocity="1"/></joint></robot>)";
+  auto robot = std::make_shared<RobotModel>(RobotModel::from_urdf_string(urdf, {}));
+  auto world = std::make_shared<CollisionWorld>(robot);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() << 5, 5, 0;
+  world->add_obstacle("pillar", Shape::cylinder(1.5, 0.1), T);
+  return world;
+}
+
+PlanningProblem disk_problem(std::shared_ptr<const Cost> cost) {
+  PlanningProblem problem;
+  problem.world = disk_world();
+  problem.start = Eigen::Vector2d(1, 1);
+  problem.goals = RowMatrixXd(1, 2);
+  problem.goals << 9, 9;
+  problem.cost = std::move(cost);
+  return problem;
+}
+
+}  // namespace
+
+TEST(RrtStar, PathDependentCostIsExactAfterRewiring) {
+  auto cost = std::make_shared<SquaredLength>();
+  const PlanningProblem problem = disk_problem(cost);
+  RrtStarSettings settings;
+  settings.max_iterations = 1500;
+  settings.range = 1.0;
+  settings.resolution = 0.05;
+  settings.seed = 4;
+  const PlanResult result = RrtStar(settings).solve(problem);
+  ASSERT_EQ(result.status, PlanStatus::Exact);
+  EXPECT_GT(result.stats.rewires, 0);
+  EXPECT_GT(result.stats.cost_recomputations, 0);
+  EXPECT_NEAR(result.cost, cost->evaluate_path(result.path, 2), 1e-9 * result.cost);
+  for (std::size_t i = 1; i < result.cost_history.size(); ++i) {
+    EXPECT_LE(result.cost_history[i].cost, result.cost_history[i - 1].cost);
+  }
+  EXPECT_EQ(result.path.row(0), problem.start.transpose());
+  EXPECT_LE((result.path.row(result.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
+  for (Eigen::Index i = 1; i < result.path.rows(); ++i) {
+    EXPECT_TRUE(problem.world->is_motion_valid(result.path.row(i - 1).transpose(), result.path.row(i).transpose(), 0.05));
+  }
+  const PlanResult again = RrtStar(settings).solve(problem);
+  EXPECT_EQ(again.path, result.path);
+  EXPECT_EQ(again.cost, result.cost);
+}
+
+TEST(RrtStar, AdditiveCostMatchesFreshEvaluationAndPlanManyIsThreadIndependent) {
+  auto cost = std::make_shared<JointPathLength>(2);
+  std::vector<PlanningProblem> problems;
+  for (int i = 0; i < 5; ++i) {
+    PlanningProblem problem = disk_problem(cost);
+    problem.start = Eigen::Vector2d(1 + 0.3 * i, 1);
+    problems.push_back(problem);
+  }
+  RrtStarSettings settings;
+  settings.max_iterations = 800;
+  settings.range = 1.0;
+  settings.resolution = 0.05;
+  const auto one = plan_many(problems, settings, 1);
+  const auto four = plan_many(problems, settings, 4);
+  for (std::size_t i = 0; i < problems.size(); ++i) {
+    ASSERT_EQ(one[i].status, PlanStatus::Exact);
+    EXPECT_EQ(one[i].path, four[i].path);
+    EXPECT_NEAR(one[i].cost, cost->evaluate_path(one[i].path, 2), 1e-9);
+  }
+}
