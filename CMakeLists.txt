@@ -20,6 +20,7 @@ find_package(fcl REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(assimp REQUIRED)
 find_package(ompl REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TINYXML REQUIRED IMPORTED_TARGET tinyxml)
 
@@ -32,7 +33,10 @@ add_library(advplan_core STATIC
   cpp/src/model/urdf_loader.cpp
   cpp/src/collision/collision_world.cpp
   cpp/src/kinematics/inverse_kinematics.cpp
+  cpp/src/motion/motion_encoder.cpp
+  cpp/src/nn/discriminator_network.cpp
   cpp/src/planning/cost.cpp
+  cpp/src/planning/discriminator_cost.cpp
   cpp/src/planning/ompl_baseline.cpp
   cpp/src/planning/plan_many.cpp
   cpp/src/planning/rrt_star.cpp
@@ -42,7 +46,7 @@ target_include_directories(advplan_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${urdfdom_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS})
 target_link_libraries(advplan_core
   PUBLIC Eigen3::Eigen
-  PRIVATE fcl ${urdfdom_LIBRARIES} ${OMPL_LIBRARIES} assimp::assimp PkgConfig::TINYXML)
+  PRIVATE fcl ${urdfdom_LIBRARIES} ${OMPL_LIBRARIES} assimp::assimp PkgConfig::TINYXML nlohmann_json::nlohmann_json)
 find_package(Threads REQUIRED)
 target_link_libraries(advplan_core PUBLIC Threads::Threads)
 target_compile_options(advplan_core PRIVATE -Wall -Wextra -Wpedantic)
@@ -54,6 +58,8 @@ if(ADVPLAN_BUILD_PYTHON)
     bindings/module.cpp
     bindings/model.cpp
     bindings/collision.cpp
+    bindings/motion.cpp
+    bindings/nn.cpp
     bindings/planning.cpp)
   target_link_libraries(_core PRIVATE advplan_core)
   target_compile_definitions(_core PRIVATE ADVPLAN_VERSION="${PROJECT_VERSION}")

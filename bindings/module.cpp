@@ -7,6 +7,8 @@ namespace py = pybind11;
 void bind_model(py::module_& m);
 void bind_collision(py::module_& m);
 void bind_planning(py::module_& m);
+void bind_motion(py::module_& m);
+void bind_nn(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "advplan's C++ engine. Use the `advplan` package, which re-exports what is public.";
@@ -19,6 +21,10 @@ PYBIND11_MODULE(_core, m) {
   bind_model(model);
   auto collision = m.def_submodule("collision", "Collision checking over FCL: obstacles, validity, clearance.");
   bind_collision(collision);
+  auto motion = m.def_submodule("motion", "The motion representation r (MotionEncoder).");
+  bind_motion(motion);
+  auto nn = m.def_submodule("nn", "C++ inference of the exported discriminator.");
+  bind_nn(nn);
   auto planning = m.def_submodule("planning", "RRT* for path-dependent costs, costs, IK goal sets, the OMPL baseline.");
   bind_planning(planning);
 }

@@ -3,6 +3,7 @@
 #include <pybind11/stl.h>
 
 #include "advplan/kinematics/inverse_kinematics.hpp"
+#include "advplan/planning/discriminator_cost.hpp"
 #include "advplan/planning/ompl_baseline.hpp"
 #include "advplan/planning/rrt_star.hpp"
 #include "numpy_io.hpp"
@@ -103,6 +104,18 @@ void bind_planning(py::module_& m) {
   py::class_<WeightedSumCost, Cost, std::shared_ptr<WeightedSumCost>>(m, "WeightedSumCost", "Σ weight · cost.")
       .def(py::init<std::vector<std::pair<double, std::shared_ptr<const Cost>>>>(), py::arg("terms"),
            "terms: a list of (weight, cost) pairs.");
+  py::class_<DiscriminatorCost, Cost, std::shared_ptr<DiscriminatorCost>>(m, "DiscriminatorCost", R"doc(
+The adversarial cost: a node's cost-to-come is φ(D(r(path from the root))), φ = −log D ("neg_log",
+the default) or 1 − D ("one_minus"). Key points are cached per node; each batch of candidate
+prefixes is scored in one forward pass. Combine it with path length through WeightedSumCost.)doc")
+      .def(py::init([](std::shared_ptr<MotionEncoder> encoder, std::shared_ptr<DiscriminatorNetwork> network,
+                       const std::string& phi) {
+             if (phi != "neg_log" && phi != "one_minus") throw py::value_error("phi must be 'neg_log' or 'one_minus', got '" + phi + "'");
+             return std::make_shared<DiscriminatorCost>(std::move(encoder), std::move(network),
+                                                        phi == "neg_log" ? Phi::NegLog : Phi::OneMinus);
+           }),
+           py::arg("encoder"), py::arg("network"), py::arg("phi") = "neg_log")
+      .def_property_readonly("phi", [](const DiscriminatorCost& c) { return c.phi() == Phi::NegLog ? "neg_log" : "one_minus"; });
   py::class_<PythonCost, Cost, std::shared_ptr<PythonCost>>(m, "PythonCost", R"doc(
 A path-dependent cost written in Python, for prototyping: fn(prefixes) gets a list of (length, dof)
 arrays (each a path from the root) and returns one cost-to-come per prefix. Slow: every call takes

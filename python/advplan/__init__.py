@@ -8,9 +8,12 @@ from __future__ import annotations
 from advplan._core import Error, FileNotFound, __version__
 from advplan._core.collision import Clearance, CollisionReport, CollisionWorld, Shape
 from advplan._core.model import RobotModel
+from advplan._core.motion import MotionEncoder
+from advplan._core.nn import DiscriminatorNetwork
 from advplan._core.planning import (
     CartesianPathLength,
     Cost,
+    DiscriminatorCost,
     IkResult,
     IkSettings,
     JointPathLength,
@@ -36,11 +39,14 @@ __all__ = [
     "CollisionReport",
     "CollisionWorld",
     "Cost",
+    "DiscriminatorCost",
+    "DiscriminatorNetwork",
     "Error",
     "FileNotFound",
     "IkResult",
     "IkSettings",
     "JointPathLength",
+    "MotionEncoder",
     "PlanResult",
     "PlanStats",
     "PlanStatus",

@@ -69,3 +69,20 @@ def example_maze() -> tuple[CollisionWorld, np.ndarray, np.ndarray]:
     add_circle(world, "pillar_2", (2.5, 7.0), 1.0)
     add_polygon(world, "wall", np.array([[6.0, 0.0], [7.0, 0.0], [7.0, 4.0], [6.0, 4.0]]))
     return world, np.array([1.0, 1.0]), np.array([9.0, 9.0])
+
+
+def two_link_arm(lengths: tuple[float, float] = (1.0, 1.0)) -> RobotModel:
+    """A planar arm of two links turning about z, key links ``base``, ``elbow``, ``hand``: the
+    smallest robot whose motion representation (two link directions) is worth learning."""
+    upper, fore = lengths
+    if not (upper > 0 and fore > 0):
+        raise ValueError(f"two_link_arm: lengths must be positive, got {lengths}")
+    urdf = f"""<robot name="two_link_arm">
+  <link name="base"/><link name="upper"/><link name="elbow"/><link name="hand"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
+  <joint name="elbow_joint" type="revolute"><parent link="upper"/><child link="elbow"/>
+    <origin xyz="{upper} 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
+  <joint name="hand_joint" type="fixed"><parent link="elbow"/><child link="hand"/><origin xyz="{fore} 0 0"/></joint>
+</robot>"""
+    return RobotModel.from_urdf_string(urdf, tip_link="hand")

@@ -1,0 +1,89 @@
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "advplan/motion/motion_encoder.hpp"
+#include "numpy_io.hpp"
+
+namespace py = pybind11;
+using namespace advplan;
+using namespace advplan::bindings;
+
+namespace {
+
+/// Key points as (n, m, 3) or (n, 3m) → (n, 3m).
+RowMatrixXd as_key_points(const MotionEncoder& encoder, const ArrayD& points) {
+  const py::ssize_t m = encoder.num_key_points();
+  if (points.ndim() == 3) {
+    if (points.shape(1) != m || points.shape(2) != 3) shape_error("points", "(n, " + std::to_string(m) + ", 3)", points);
+    return Eigen::Map<const RowMatrixXd>(points.data(), points.shape(0), 3 * m);
+  }
+  return RowMatrixXd(as_matrix(points, "points", 3 * m));
+}
+
+py::array_t<double> to_3d(const RowMatrixXd& encodings, py::ssize_t count, py::ssize_t rows, py::ssize_t cols) {
+  py::array_t<double> out({count, rows, cols});
+  std::copy(encodings.data(), encodings.data() + count * rows * cols, out.mutable_data());
+  return out;
+}
+
+/// Encodings of every prefix of 2 … n states of a key-point path: (n − 1, samples, width).
+py::array_t<double> prefix_encodings(const MotionEncoder& encoder, const RowMatrixXd& points) {
+  if (points.rows() < 2) throw py::value_error("a motion needs at least 2 states, got " + std::to_string(points.rows()));
+  if (!points.allFinite()) throw py::value_error("key points contain NaN or infinity");
+  const py::ssize_t n = points.rows(), k = encoder.samples(), w = encoder.width();
+  py::array_t<double> out({n - 1, k, w});
+  double* data = out.mutable_data();
+  py::gil_scoped_release release;
+  for (py::ssize_t j = 2; j <= n; ++j) encoder.encode_key_points(points.data(), static_cast<int>(j), data + (j - 2) * k * w);
+  return out;
+}
+
+}  // namespace
+
+void bind_motion(py::module_& m) {
+  py::class_<MotionEncoder, std::shared_ptr<MotionEncoder>>(m, "MotionEncoder", R"doc(
+The motion representation r: each state of a key-point path becomes the unit directions of its
+consecutive key-point segments; that direction path is resampled to `samples` states equally spaced
+in its own arc length (one rule for demonstrations and planner paths; blind to segment lengths) and
+re-normalised → (samples, 3 (m − 1)). Fewer than two states is an error; a motion whose directions
+never change gives `samples` copies of its first state; a zero-length segment gets the zero vector.
+)doc")
+      .def(py::init([](std::shared_ptr<RobotModel> robot, const std::vector<std::string>& key_links, int samples) {
+             return std::make_shared<MotionEncoder>(std::move(robot), key_links, samples);
+           }),
+           py::arg("robot"), py::arg("key_links") = std::vector<std::string>{"shoulder", "elbow", "hand"},
+           py::arg("samples") = 30, "An encoder for a robot's joint-space paths; key points are the key links' origins.")
+      .def_static(
+          "for_key_points", [](int num_key_points, int samples) { return std::make_shared<MotionEncoder>(num_key_points, samples); },
+          py::arg("num_key_points") = 3, py::arg("samples") = 30, "An encoder for key-point paths given directly (motion capture).")
+      .def_property_readonly("samples", &MotionEncoder::samples)
+      .def_property_readonly("width", &MotionEncoder::width, "Values per resampled state: 3 (m − 1).")
+      .def_property_readonly("num_key_points", &MotionEncoder::num_key_points)
+      .def_property_readonly("key_links", &MotionEncoder::key_links)
+      .def_property_readonly_static("resampling_rule", [](py::object) { return std::string(MotionEncoder::resampling_rule()); })
+      .def(
+          "key_points",
+          [](const MotionEncoder& e, const ArrayD& path) {
+            const RowMatrixXd points = e.key_points(as_matrix(path, "path", e.robot() ? e.robot()->dof() : -1));
+            return to_3d(points, points.rows(), e.num_key_points(), 3);
+          },
+          py::arg("path"), "Key points of a joint-space path (n, dof) → (n, m, 3), model frame, metres.")
+      .def(
+          "encode",
+          [](const MotionEncoder& e, const ArrayD& path) {
+            return e.encode(as_matrix(path, "path", e.robot() ? e.robot()->dof() : -1));
+          },
+          py::arg("path"), "r of a joint-space path (n ≥ 2, dof) → (samples, width).")
+      .def(
+          "encode_key_points", [](const MotionEncoder& e, const ArrayD& points) { return e.encode_key_points(as_key_points(e, points)); },
+          py::arg("points"), "r of a key-point path, (n, m, 3) or (n, 3m) → (samples, width).")
+      .def(
+          "encode_prefixes",
+          [](const MotionEncoder& e, const ArrayD& path) {
+            return prefix_encodings(e, e.key_points(as_matrix(path, "path", e.robot() ? e.robot()->dof() : -1)));
+          },
+          py::arg("path"), "r of every prefix s_1..s_j, j = 2 … n, of a joint-space path → (n − 1, samples, width).")
+      .def(
+          "encode_key_point_prefixes", [](const MotionEncoder& e, const ArrayD& points) { return prefix_encodings(e, as_key_points(e, points)); },
+          py::arg("points"), "r of every prefix of a key-point path → (n − 1, samples, width).");
+}

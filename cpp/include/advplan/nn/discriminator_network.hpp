@@ -1,0 +1,47 @@
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace advplan {
+
+/// The discriminator D exported by advplan.discriminator (PyTorch), evaluated in C++ (float32):
+/// conv1d layers with ReLU over the K resampled states (channels = the representation's width,
+/// kernel k, padding k / 2), then one fully connected layer to a logit.
+class DiscriminatorNetwork {
+ public:
+  /// Reads a safetensors file. Throws FileNotFound, or Error naming the file and, where it applies,
+  /// the tensor: truncated files, a malformed header, missing or misshapen tensors, dtypes other
+  /// than F32, metadata that is missing or not advplan's.
+  static DiscriminatorNetwork load(const std::string& path);
+
+  int samples() const { return samples_; }
+  int width() const { return width_; }
+  const std::map<std::string, std::string>& metadata() const { return metadata_; }
+  /// Multiply-adds of one evaluation.
+  long long multiply_adds() const;
+
+  /// Logits of `batch` inputs, each samples × width floats (row-major, as MotionEncoder writes
+  /// them), into logits[0 … batch). Thread-safe; allocates only when a batch is larger than any
+  /// before on the calling thread.
+  void forward(const float* inputs, int batch, float* logits) const;
+
+ private:
+  using MatrixRf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  struct Conv {
+    int in_channels, out_channels, kernel, stride, padding, in_length, out_length;
+    MatrixRf weight;          ///< (kernel · in_channels) × out_channels, rows ordered (tap, channel)
+    Eigen::RowVectorXf bias;  ///< out_channels
+  };
+  std::vector<Conv> convs_;
+  Eigen::VectorXf fc_weight_;  ///< channel-last order (position, channel)
+  float fc_bias_ = 0.0f;
+  int samples_ = 0;
+  int width_ = 0;
+  std::map<std::string, std::string> metadata_;
+};
+
+}  // namespace advplan

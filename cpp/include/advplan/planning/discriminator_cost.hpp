@@ -1,0 +1,39 @@
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "advplan/motion/motion_encoder.hpp"
+#include "advplan/nn/discriminator_network.hpp"
+#include "advplan/planning/cost.hpp"
+
+namespace advplan {
+
+/// φ maps D's probability that a motion is a demonstration to a cost the planner minimises.
+enum class Phi { NegLog, OneMinus };  ///< −log D (default), 1 − D
+
+/// The adversarial term of DESIGN.md: a node's cost-to-come is φ(D(r(path from the root))).
+/// Per node it caches the key points (forward kinematics once per node); each batch of prefixes
+/// is encoded and scored in one forward pass. A single-state prefix (the root) costs 0.
+class DiscriminatorCost final : public Cost {
+ public:
+  /// Throws std::invalid_argument when the network was not made for this encoder (samples, width,
+  /// key links, resampling rule), naming what differs.
+  DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder, std::shared_ptr<const DiscriminatorNetwork> network,
+                    Phi phi = Phi::NegLog);
+
+  std::string name() const override { return "discriminator"; }
+  int feature_size() const override { return 3 * encoder_->num_key_points(); }
+  void compute_features(const double* state, double* out) const override { encoder_->key_points_of(state, out); }
+  void evaluate(const PrefixBatch& batch, double* out) const override;
+
+  Phi phi() const { return phi_; }
+  static double apply_phi(Phi phi, float logit);
+
+ private:
+  std::shared_ptr<const MotionEncoder> encoder_;
+  std::shared_ptr<const DiscriminatorNetwork> network_;
+  Phi phi_;
+};
+
+}  // namespace advplan

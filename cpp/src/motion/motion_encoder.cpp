@@ -1,0 +1,112 @@
+#include "advplan/motion/motion_encoder.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace advplan {
+
+MotionEncoder::MotionEncoder(int num_key_points, int samples) : num_key_points_(num_key_points), samples_(samples) {
+  if (num_key_points < 2) throw std::invalid_argument("MotionEncoder: need at least 2 key points, got " + std::to_string(num_key_points));
+  if (samples < 2) throw std::invalid_argument("MotionEncoder: need at least 2 samples, got " + std::to_string(samples));
+}
+
+MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples)
+    : MotionEncoder(static_cast<int>(key_links.size()), samples) {
+  if (!robot) throw std::invalid_argument("MotionEncoder: robot is null");
+  robot_ = std::move(robot);
+  key_link_names_ = key_links;
+  for (const auto& link : key_links) key_links_.push_back(robot_->link_index(link));
+}
+
+void MotionEncoder::key_points_of(const double* q, double* out) const {
+  thread_local FkWorkspace ws;
+  if (ws.T_model_link.size() != static_cast<std::size_t>(robot_->num_links())) ws = robot_->make_workspace();
+  robot_->forward_kinematics_unchecked(Eigen::Map<const Eigen::VectorXd>(q, robot_->dof()), ws);
+  for (std::size_t k = 0; k < key_links_.size(); ++k) Eigen::Map<Eigen::Vector3d>(out + 3 * k) = ws.T_model_link[key_links_[k]].translation();
+}
+
+RowMatrixXd MotionEncoder::key_points(const Eigen::Ref<const RowMatrixXd>& path) const {
+  if (!robot_) throw std::invalid_argument("MotionEncoder: this encoder takes key points, not joint-space paths (no robot)");
+  if (path.cols() != robot_->dof()) {
+    throw std::invalid_argument("path has " + std::to_string(path.cols()) + " columns, expected " + std::to_string(robot_->dof()));
+  }
+  RowMatrixXd points(path.rows(), 3 * num_key_points_);
+  Eigen::VectorXd q(robot_->dof());
+  for (Eigen::Index i = 0; i < path.rows(); ++i) {
+    q = path.row(i).transpose();
+    try {
+      robot_->check_configuration(q);
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("path row " + std::to_string(i) + ": " + error.what());
+    }
+    key_points_of(q.data(), points.row(i).data());
+  }
+  return points;
+}
+
+template <class Scalar>
+void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out) const {
+  const int stride = 3 * num_key_points_;
+  const int w = width();
+  // Unit directions of the segments at every input state (zero for a zero-length segment).
+  thread_local std::vector<double> directions, arc;
+  directions.resize(static_cast<std::size_t>(n) * w);
+  arc.assign(static_cast<std::size_t>(n), 0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k + 1 < num_key_points_; ++k) {
+      const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points + i * stride + 3 * (k + 1)) -
+                                Eigen::Map<const Eigen::Vector3d>(points + i * stride + 3 * k);
+      const double norm = d.norm();
+      Eigen::Map<Eigen::Vector3d>(directions.data() + i * w + 3 * k) = norm > 1e-12 ? Eigen::Vector3d(d / norm) : Eigen::Vector3d::Zero();
+    }
+    // Arc length of the directions' own path: invariant to segment lengths, so a long and a short
+    // arm making the same movement resample alike.
+    if (i > 0) {
+      double step = 0.0;
+      for (int k = 0; k + 1 < num_key_points_; ++k) {
+        step += (Eigen::Map<const Eigen::Vector3d>(directions.data() + i * w + 3 * k) -
+                 Eigen::Map<const Eigen::Vector3d>(directions.data() + (i - 1) * w + 3 * k)).norm();
+      }
+      arc[i] = arc[i - 1] + step;
+    }
+  }
+  const double total = arc[n - 1];
+  int segment = 0;
+  for (int s = 0; s < samples_; ++s) {
+    const double target = total > 0 ? total * s / (samples_ - 1) : 0.0;
+    while (segment < n - 2 && arc[segment + 1] < target) ++segment;
+    const double length = arc[segment + 1] - arc[segment];
+    const double t = (total > 0 && length > 0) ? std::clamp((target - arc[segment]) / length, 0.0, 1.0) : 0.0;
+    for (int k = 0; k + 1 < num_key_points_; ++k) {
+      // Linear interpolation of unit vectors, normalised again.
+      const Eigen::Map<const Eigen::Vector3d> a(directions.data() + segment * w + 3 * k);
+      const Eigen::Map<const Eigen::Vector3d> b(directions.data() + (segment + 1) * w + 3 * k);
+      const Eigen::Vector3d d = a + t * (b - a);
+      const double norm = d.norm();
+      for (int c = 0; c < 3; ++c) out[s * w + 3 * k + c] = static_cast<Scalar>(norm > 1e-12 ? d[c] / norm : 0.0);
+    }
+  }
+}
+
+template void MotionEncoder::encode_key_points<float>(const double*, int, float*) const;
+template void MotionEncoder::encode_key_points<double>(const double*, int, double*) const;
+
+RowMatrixXd MotionEncoder::encode_key_points(const Eigen::Ref<const RowMatrixXd>& points) const {
+  if (points.cols() != 3 * num_key_points_) {
+    throw std::invalid_argument("key points have " + std::to_string(points.cols()) + " columns, expected " +
+                                std::to_string(3 * num_key_points_) + " (3 per key point)");
+  }
+  if (points.rows() < 2) throw std::invalid_argument("a motion needs at least 2 states, got " + std::to_string(points.rows()));
+  if (!points.allFinite()) throw std::invalid_argument("key points contain NaN or infinity");
+  const RowMatrixXd contiguous = points;
+  RowMatrixXd out(samples_, width());
+  encode_key_points(contiguous.data(), static_cast<int>(contiguous.rows()), out.data());
+  return out;
+}
+
+RowMatrixXd MotionEncoder::encode(const Eigen::Ref<const RowMatrixXd>& path) const {
+  if (path.rows() < 2) throw std::invalid_argument("a motion needs at least 2 states, got " + std::to_string(path.rows()));
+  return encode_key_points(key_points(path));
+}
+
+}  // namespace advplan

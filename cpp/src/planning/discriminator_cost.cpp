@@ -1,0 +1,69 @@
+#include "advplan/planning/discriminator_cost.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+namespace advplan {
+
+DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
+                                     std::shared_ptr<const DiscriminatorNetwork> network, Phi phi)
+    : encoder_(std::move(encoder)), network_(std::move(network)), phi_(phi) {
+  if (!encoder_ || !network_) throw std::invalid_argument("DiscriminatorCost: encoder or network is null");
+  if (!encoder_->robot()) throw std::invalid_argument("DiscriminatorCost: the encoder needs a robot (key links)");
+  if (network_->samples() != encoder_->samples() || network_->width() != encoder_->width()) {
+    throw std::invalid_argument("DiscriminatorCost: the network takes " + std::to_string(network_->samples()) + " × " +
+                                std::to_string(network_->width()) + " inputs, the encoder makes " +
+                                std::to_string(encoder_->samples()) + " × " + std::to_string(encoder_->width()));
+  }
+  const auto& meta = network_->metadata();
+  const auto rule = meta.find("resampling");
+  if (rule == meta.end() || rule->second != MotionEncoder::resampling_rule()) {
+    throw std::invalid_argument(std::string("DiscriminatorCost: the network was trained with resampling '") +
+                                (rule == meta.end() ? "?" : rule->second) + "', the encoder uses '" +
+                                MotionEncoder::resampling_rule() + "'");
+  }
+  const auto links = meta.find("key_links");
+  if (links != meta.end()) {
+    std::vector<std::string> trained;
+    try {
+      trained = nlohmann::json::parse(links->second).get<std::vector<std::string>>();
+    } catch (const nlohmann::json::exception&) {
+      throw std::invalid_argument("DiscriminatorCost: metadata 'key_links' is not a JSON list of names");
+    }
+    if (trained.size() != static_cast<std::size_t>(encoder_->num_key_points())) {
+      throw std::invalid_argument("DiscriminatorCost: the network was trained on " + std::to_string(trained.size()) +
+                                  " key points, the encoder has " + std::to_string(encoder_->num_key_points()));
+    }
+  }
+}
+
+double DiscriminatorCost::apply_phi(Phi phi, float logit) {
+  const double z = logit;
+  if (phi == Phi::OneMinus) return 1.0 - 1.0 / (1.0 + std::exp(-z));
+  // −log σ(z) = softplus(−z), computed without overflow for either sign.
+  return z > 0 ? std::log1p(std::exp(-z)) : -z + std::log1p(std::exp(z));
+}
+
+void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
+  const int n = batch.size();
+  const int per_input = encoder_->samples() * encoder_->width();
+  thread_local std::vector<float> inputs;
+  thread_local std::vector<float> logits;
+  thread_local std::vector<int> scored;
+  scored.clear();
+  inputs.resize(static_cast<std::size_t>(n) * per_input);
+  for (int i = 0; i < n; ++i) {
+    if (batch.length(i) < 2) {
+      out[i] = 0.0;
+      continue;
+    }
+    encoder_->encode_key_points(batch.feature(i, 0), batch.length(i), inputs.data() + scored.size() * per_input);
+    scored.push_back(i);
+  }
+  logits.resize(scored.size());
+  network_->forward(inputs.data(), static_cast<int>(scored.size()), logits.data());
+  for (std::size_t j = 0; j < scored.size(); ++j) out[scored[j]] = apply_phi(phi_, logits[j]);
+}
+
+}  // namespace advplan

@@ -1,0 +1,241 @@
+"""The discriminator D: a small CNN over the motion representation r, trained with PyTorch on the CPU
+and exchanged with the C++ planner as safetensors (never pickles).
+
+D(m) is the probability that m (samples × width, from advplan.MotionEncoder) is a demonstration.
+The network, as in Virga et al. (2018): three convolutional layers and one fully connected layer,
+binary cross-entropy on logits, Adam with learning rate 1e-3, 10 epochs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
+from torch import nn
+
+FORMAT = "advplan.discriminator"
+PHIS = ("neg_log", "one_minus")
+
+
+@dataclass(frozen=True)
+class Architecture:
+    """Layer sizes. Conv1d over the `samples` resampled states, the representation's `width` values
+    as input channels (the same as a 2-D convolution on the 1 × samples × width input whose kernel
+    spans the full width), kernel `kernel`, padding kernel // 2, ReLU after each."""
+
+    samples: int = 30
+    width: int = 6
+    channels: tuple[int, ...] = (16, 16, 16)
+    kernel: int = 5
+    strides: tuple[int, ...] = (1, 2, 2)
+
+    def lengths(self) -> list[int]:
+        lengths, length = [], self.samples
+        for stride in self.strides:
+            length = (length + 2 * (self.kernel // 2) - self.kernel) // stride + 1
+            lengths.append(length)
+        return lengths
+
+    def multiply_adds(self) -> int:
+        """Multiply-adds of one evaluation (the FLOPs are twice this)."""
+        total, in_channels = 0, self.width
+        for out_channels, length in zip(self.channels, self.lengths()):
+            total += length * out_channels * in_channels * self.kernel
+            in_channels = out_channels
+        return total + self.channels[-1] * self.lengths()[-1]
+
+
+class Discriminator(nn.Module):
+    """Logits of D for encodings (B, samples, width)."""
+
+    def __init__(self, architecture: Architecture = Architecture()) -> None:
+        super().__init__()
+        if len(architecture.channels) != len(architecture.strides) or architecture.kernel % 2 == 0:
+            raise ValueError(f"architecture: one stride per layer and an odd kernel, got {architecture}")
+        self.architecture = architecture
+        in_channels = architecture.width
+        for i, (out_channels, stride) in enumerate(zip(architecture.channels, architecture.strides), start=1):
+            setattr(self, f"conv{i}", nn.Conv1d(in_channels, out_channels, architecture.kernel, stride=stride,
+                                                padding=architecture.kernel // 2))
+            in_channels = out_channels
+        self.fc = nn.Linear(in_channels * architecture.lengths()[-1], 1)
+
+    def forward(self, m: torch.Tensor) -> torch.Tensor:
+        a = self.architecture
+        if m.ndim != 3 or m.shape[1:] != (a.samples, a.width):
+            raise ValueError(f"Discriminator input: expected shape (B, {a.samples}, {a.width}), got {tuple(m.shape)}")
+        x = m.transpose(1, 2)
+        for i in range(1, len(a.channels) + 1):
+            x = torch.relu(getattr(self, f"conv{i}")(x))
+        return self.fc(x.flatten(1)).squeeze(1)
+
+    def probability(self, m: np.ndarray) -> np.ndarray:
+        """D(m) for encodings (B, samples, width) as numpy."""
+        with torch.no_grad():
+            return torch.sigmoid(self(torch.as_tensor(np.asarray(m), dtype=torch.float32))).numpy()
+
+
+@dataclass
+class TrainingSettings:
+    epochs: int = 10
+    learning_rate: float = 1e-3
+    batch_size: int = 256
+    validation_fraction: float = 0.2
+    seed: int = 0
+    architecture: Architecture = field(default_factory=Architecture)
+    progress: bool = True
+
+
+def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the ROC curve: the probability that a random positive outscores a random negative
+    (ties count half), from ranks."""
+    scores, labels = np.asarray(scores, dtype=float), np.asarray(labels).astype(bool)
+    n_pos, n_neg = labels.sum(), (~labels).sum()
+    if n_pos == 0 or n_neg == 0:
+        return float("nan")
+    order = np.argsort(scores, kind="mergesort")
+    ranks = np.empty(len(scores))
+    sorted_scores = scores[order]
+    i = 0
+    while i < len(scores):  # average ranks over ties
+        j = i
+        while j + 1 < len(scores) and sorted_scores[j + 1] == sorted_scores[i]:
+            j += 1
+        ranks[order[i:j + 1]] = (i + j) / 2 + 1
+        i = j + 1
+    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def _check_encodings(name: str, x: np.ndarray, architecture: Architecture) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float32)
+    expected = (architecture.samples, architecture.width)
+    if x.ndim != 3 or x.shape[1:] != expected:
+        raise ValueError(f"{name}: expected shape (N, {expected[0]}, {expected[1]}), got {x.shape}")
+    if len(x) == 0:
+        raise ValueError(f"{name}: no samples")
+    if not np.isfinite(x).all():
+        raise ValueError(f"{name}: contains NaN or infinity")
+    return x
+
+
+def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings | None = None,
+                        ) -> tuple[Discriminator, list[dict]]:
+    """Trains D on demonstrations (`real`, label 1) against planner motions (`fake`, label 0), both
+    encodings (N, samples, width) with their prefixes. The classes are weighted to count equally;
+    a seeded random `validation_fraction` is held out. Returns the model and one dict per epoch
+    (train_loss, val_loss, val_accuracy, val_auc, seconds)."""
+    settings = settings or TrainingSettings()
+    a = settings.architecture
+    real, fake = _check_encodings("real", real, a), _check_encodings("fake", fake, a)
+    torch.manual_seed(settings.seed)
+    rng = np.random.default_rng(settings.seed)
+    x = torch.from_numpy(np.concatenate([real, fake]))
+    y = torch.cat([torch.ones(len(real)), torch.zeros(len(fake))])
+    # Each class carries half the total weight, whatever their sizes.
+    w = torch.cat([torch.full((len(real),), len(x) / (2 * len(real))), torch.full((len(fake),), len(x) / (2 * len(fake)))])
+    order = rng.permutation(len(x))
+    n_val = int(round(settings.validation_fraction * len(x)))
+    val, train = torch.from_numpy(order[:n_val]), torch.from_numpy(order[n_val:])
+    model = Discriminator(a)
+    optimiser = torch.optim.Adam(model.parameters(), lr=settings.learning_rate)
+    loss_fn = nn.BCEWithLogitsLoss(reduction="none")
+    generator = torch.Generator().manual_seed(settings.seed)
+    history = []
+    from tqdm.auto import tqdm
+
+    epochs = tqdm(range(settings.epochs), desc="training D", disable=not settings.progress, leave=False)
+    for epoch in epochs:
+        start = time.perf_counter()
+        model.train()
+        total = 0.0
+        for batch in train[torch.randperm(len(train), generator=generator)].split(settings.batch_size):
+            optimiser.zero_grad()
+            loss = (loss_fn(model(x[batch]), y[batch]) * w[batch]).mean()
+            loss.backward()
+            optimiser.step()
+            total += loss.item() * len(batch)
+        record = {"epoch": epoch + 1, "train_loss": total / max(1, len(train))}
+        if n_val:
+            model.eval()
+            with torch.no_grad():
+                logits = model(x[val])
+                record["val_loss"] = float((loss_fn(logits, y[val]) * w[val]).mean())
+                record["val_accuracy"] = float(((logits > 0).float() == y[val]).float().mean())
+                record["val_auc"] = roc_auc(logits.numpy(), y[val].numpy())
+        record["seconds"] = time.perf_counter() - start
+        history.append(record)
+        epochs.set_postfix({k: f"{v:.3f}" for k, v in record.items() if k.startswith("val_")})
+    model.eval()
+    return model, history
+
+
+def export_discriminator(model: Discriminator, path: str | Path, *, key_links: Sequence[str], phi: str = "neg_log",
+                         resampling: str = "direction_arc_length") -> Path:
+    """Writes the weights and what the C++ side checks them against (architecture, samples, key
+    links, resampling rule, φ) as one safetensors file, atomically."""
+    if phi not in PHIS:
+        raise ValueError(f"phi must be one of {PHIS}, got {phi!r}")
+    a = model.architecture
+    metadata = {"format": FORMAT, "version": "1", "samples": str(a.samples), "width": str(a.width),
+                "channels": json.dumps(list(a.channels)), "kernel": str(a.kernel), "strides": json.dumps(list(a.strides)),
+                "key_links": json.dumps(list(key_links)), "resampling": resampling, "phi": phi,
+                "multiply_adds": str(a.multiply_adds())}
+    tensors = {name: t.detach().contiguous().to(torch.float32) for name, t in model.state_dict().items()}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as handle:
+        temporary = Path(handle.name)
+    try:
+        save_file(tensors, str(temporary), metadata=metadata)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+    return path
+
+
+def load_discriminator(path: str | Path) -> tuple[Discriminator, dict[str, str]]:
+    """Reads a file written by export_discriminator: the model (eval mode) and its metadata."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no weights file at {path}")
+    try:
+        with safe_open(str(path), framework="pt") as handle:
+            metadata = handle.metadata() or {}
+            tensors = {name: handle.get_tensor(name) for name in handle.keys()}
+    except Exception as error:  # safetensors raises its own types for malformed files
+        raise ValueError(f"{path}: not a readable safetensors file: {error}") from error
+    if metadata.get("format") != FORMAT:
+        raise ValueError(f"{path}: not an advplan discriminator (metadata 'format' is {metadata.get('format')!r})")
+    architecture = Architecture(samples=int(metadata["samples"]), width=int(metadata["width"]),
+                                channels=tuple(json.loads(metadata["channels"])), kernel=int(metadata["kernel"]),
+                                strides=tuple(json.loads(metadata["strides"])))
+    model = Discriminator(architecture)
+    expected = model.state_dict()
+    for name, tensor in expected.items():
+        if name not in tensors:
+            raise ValueError(f"{path}: tensor {name!r} is missing")
+        if tuple(tensors[name].shape) != tuple(tensor.shape):
+            raise ValueError(f"{path}: tensor {name!r} has shape {tuple(tensors[name].shape)}, "
+                             f"expected {tuple(tensor.shape)}")
+    model.load_state_dict({name: tensors[name] for name in expected})
+    model.eval()
+    return model, metadata
+
+
+def prefix_encodings(encoder, paths: Sequence[np.ndarray], *, key_points: bool = False) -> np.ndarray:
+    """Encodings of every prefix (2 … n states) of every path, stacked: (Σ (n_i − 1), samples, width).
+    Paths are joint-space (n, dof), or key-point paths (n, m, 3) with key_points=True."""
+    encode = encoder.encode_key_point_prefixes if key_points else encoder.encode_prefixes
+    parts = [encode(np.asarray(p, dtype=float)) for p in paths]
+    if not parts:
+        return np.zeros((0, encoder.samples, encoder.width))
+    return np.concatenate(parts)

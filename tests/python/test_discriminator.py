@@ -1,0 +1,228 @@
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import advplan
+from advplan import discriminator as D
+from advplan import planar
+
+
+def reference_encoding(points: np.ndarray, samples: int) -> np.ndarray:
+    """A plain numpy r: directions per state, resampled in their own arc length, re-normalised."""
+    seg = points[:, 1:] - points[:, :-1]
+    norms = np.linalg.norm(seg, axis=2, keepdims=True)
+    u = np.where(norms > 1e-12, seg / np.where(norms > 1e-12, norms, 1), 0.0)
+    steps = np.linalg.norm(np.diff(u, axis=0), axis=2).sum(axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(steps)])
+    if arc[-1] == 0:
+        out = np.repeat(u[:1], samples, axis=0)
+    else:
+        targets = np.linspace(0, arc[-1], samples)
+        out = np.stack([np.stack([np.interp(targets, arc, u[:, k, c]) for c in range(3)], axis=1)
+                        for k in range(u.shape[1])], axis=1)
+    n = np.linalg.norm(out, axis=2, keepdims=True)
+    return np.where(n > 1e-12, out / np.where(n > 1e-12, n, 1), 0.0).reshape(samples, -1)
+
+
+@pytest.fixture(scope="module")
+def encoder(arm) -> advplan.MotionEncoder:
+    return advplan.MotionEncoder(arm, ["shoulder", "elbow", "hand"], 30)
+
+
+def test_encoder_matches_numpy_reference(encoder) -> None:
+    rng = np.random.default_rng(0)
+    for n in (2, 3, 17, 80):
+        points = rng.normal(size=(n, 3, 3))
+        np.testing.assert_allclose(encoder.encode_key_points(points), reference_encoding(points, 30), atol=1e-12)
+
+
+def test_segment_lengths_do_not_change_r(arm, encoder) -> None:
+    path = np.random.default_rng(1).uniform(arm.lower_limits, arm.upper_limits, (12, 7))
+    points = encoder.key_points(path)
+    longer = points.copy()
+    longer[:, 2] = points[:, 1] + 1.7 * (points[:, 2] - points[:, 1])  # a forearm 1.7 times as long
+    longer[:, 1:] += 0.0
+    np.testing.assert_allclose(encoder.encode_key_points(longer), encoder.encode_key_points(points), atol=1e-12)
+    np.testing.assert_allclose(encoder.encode(path), encoder.encode_key_points(points), atol=1e-12)
+
+
+def test_simple_motions_give_known_encodings() -> None:
+    enc = advplan.MotionEncoder.for_key_points(3, 5)
+    still = np.array([[[0, 0, 0], [1, 0, 0], [2, 0, 0]]] * 4, dtype=float)
+    np.testing.assert_allclose(enc.encode_key_points(still), np.tile([1, 0, 0, 1, 0, 0], (5, 1)))
+    turn = np.array([[[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 0, 0], [0, 1, 0], [0, 2, 0]]], dtype=float)
+    t = np.linspace(0, 1, 5)[:, None]
+    expected = (1 - t) * [1, 0, 0] + t * [0, 1, 0]
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    np.testing.assert_allclose(enc.encode_key_points(turn), np.hstack([expected, expected]), atol=1e-12)
+    coincident = still.copy()
+    coincident[:, 2] = coincident[:, 1]  # hand on the elbow: no direction
+    np.testing.assert_allclose(enc.encode_key_points(coincident)[:, 3:], 0.0)
+    with pytest.raises(ValueError, match="at least 2 states"):
+        enc.encode_key_points(still[:1])
+    with pytest.raises(ValueError, match="NaN"):
+        enc.encode_key_points(np.full((3, 3, 3), np.nan))
+    with pytest.raises(ValueError, match=r"points: expected shape \(n, 3, 3\), got \(4, 2, 3\)"):
+        enc.encode_key_points(still[:, :2])
+
+
+def test_prefix_encodings_equal_encodings_of_prefixes(arm, encoder) -> None:
+    path = np.random.default_rng(2).uniform(arm.lower_limits, arm.upper_limits, (9, 7))
+    prefixes = encoder.encode_prefixes(path)
+    assert prefixes.shape == (8, 30, 6)
+    for j in range(2, 10):
+        np.testing.assert_allclose(prefixes[j - 2], encoder.encode(path[:j]), atol=1e-12)
+    stacked = D.prefix_encodings(encoder, [path, path[:4]])
+    assert stacked.shape == (8 + 3, 30, 6)
+
+
+def separable_data(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """'Real' encodings point up, 'fake' ones down, with noise."""
+    rng = np.random.default_rng(seed)
+    real = rng.normal(0, 0.5, (n, 30, 6)) + [0, 0, 1, 0, 0, 1]
+    fake = rng.normal(0, 0.5, (n // 2, 30, 6)) - [0, 0, 1, 0, 0, 1]
+    return real, fake
+
+
+def test_training_is_seeded_and_learns(tmp_path: Path) -> None:
+    real, fake = separable_data(600, 0)
+    settings = D.TrainingSettings(epochs=3, seed=5, progress=False)
+    model, history = D.train_discriminator(real, fake, settings)
+    assert [h["epoch"] for h in history] == [1, 2, 3]
+    assert history[-1]["val_accuracy"] > 0.95 and history[-1]["val_auc"] > 0.99
+    again, _ = D.train_discriminator(real, fake, settings)
+    for a, b in zip(model.state_dict().values(), again.state_dict().values()):
+        assert torch.equal(a, b)
+    assert D.roc_auc(np.array([0.1, 0.4, 0.35, 0.8]), np.array([0, 0, 1, 1])) == 0.75
+    with pytest.raises(ValueError, match=r"real: expected shape \(N, 30, 6\), got \(4, 30, 5\)"):
+        D.train_discriminator(np.zeros((4, 30, 5)), fake, settings)
+
+
+def test_cpp_inference_matches_pytorch(tmp_path: Path, arm, encoder) -> None:
+    real, fake = separable_data(200, 1)
+    model, _ = D.train_discriminator(real, fake, D.TrainingSettings(epochs=1, seed=1, progress=False))
+    path = D.export_discriminator(model, tmp_path / "d.safetensors", key_links=encoder.key_links)
+    network = advplan.DiscriminatorNetwork.load(str(path))
+    assert network.multiply_adds == D.Architecture().multiply_adds() == 43968
+    # Golden outputs made here: random inputs and real encodings of arm motions.
+    motions = np.random.default_rng(3).uniform(arm.lower_limits, arm.upper_limits, (6, 7))
+    inputs = np.concatenate([np.random.default_rng(4).normal(size=(64, 30, 6)), encoder.encode_prefixes(motions)])
+    inputs = inputs.astype(np.float32)
+    with torch.no_grad():
+        expected = model(torch.from_numpy(inputs)).numpy()
+    np.savez(tmp_path / "golden.npz", inputs=inputs, logits=expected)
+    golden = np.load(tmp_path / "golden.npz")
+    for batch in (1, 16, len(inputs)):
+        np.testing.assert_allclose(network.forward(golden["inputs"][:batch]), golden["logits"][:batch], atol=1e-5, rtol=0)
+    reloaded, metadata = D.load_discriminator(path)
+    assert metadata["resampling"] == "direction_arc_length" and json.loads(metadata["key_links"]) == encoder.key_links
+    with torch.no_grad():
+        np.testing.assert_array_equal(reloaded(torch.from_numpy(inputs)).numpy(), expected)
+    # The planner's cost is φ(D(r(path))) on the same network.
+    cost = advplan.DiscriminatorCost(encoder, network)
+    p = model.probability(encoder.encode(motions)[None])[0]
+    assert cost.evaluate_path(motions) == pytest.approx(-np.log(p), rel=1e-4)
+    one_minus = advplan.DiscriminatorCost(encoder, network, phi="one_minus")
+    assert one_minus.evaluate_path(motions) == pytest.approx(1 - p, abs=1e-5)
+    assert cost.evaluate_path(motions[:1]) == 0.0
+
+
+def write_safetensors(path: Path, header: dict, data: bytes) -> None:
+    raw = json.dumps(header).encode()
+    path.write_bytes(struct.pack("<Q", len(raw)) + raw + data)
+
+
+def test_bad_weight_files_give_clear_errors(tmp_path: Path, encoder) -> None:
+    model = D.Discriminator()
+    good = D.export_discriminator(model, tmp_path / "good.safetensors", key_links=encoder.key_links)
+    raw = good.read_bytes()
+    (tmp_path / "truncated.safetensors").write_bytes(raw[: len(raw) - 100])
+    with pytest.raises(advplan.Error, match=r"truncated\.safetensors': tensor '.*' is truncated"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "truncated.safetensors"))
+    (tmp_path / "short.safetensors").write_bytes(raw[:4])
+    with pytest.raises(advplan.Error, match="is truncated: 4 bytes"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "short.safetensors"))
+    (tmp_path / "garbage.safetensors").write_bytes(struct.pack("<Q", 20) + b"not json at all....." + b"\0" * 8)
+    with pytest.raises(advplan.Error, match="not valid JSON"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "garbage.safetensors"))
+    with pytest.raises(advplan.FileNotFound, match="nothing.safetensors"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "nothing.safetensors"))
+
+    header_size = struct.unpack("<Q", raw[:8])[0]
+    header = json.loads(raw[8:8 + header_size])
+    data = raw[8 + header_size:]
+    wrong_shape = json.loads(json.dumps(header))
+    wrong_shape["conv2.weight"]["shape"] = [16, 8, 10]
+    write_safetensors(tmp_path / "shape.safetensors", wrong_shape, data)
+    with pytest.raises(advplan.Error, match=r"tensor 'conv2.weight' has shape \[16, 8, 10\], expected \[16, 16, 5\]"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "shape.safetensors"))
+    wrong_dtype = json.loads(json.dumps(header))
+    wrong_dtype["fc.bias"]["dtype"] = "F16"
+    write_safetensors(tmp_path / "dtype.safetensors", wrong_dtype, data)
+    with pytest.raises(advplan.Error, match="tensor 'fc.bias' has dtype F16, expected F32"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "dtype.safetensors"))
+    missing = {k: v for k, v in header.items() if k != "conv3.bias"}
+    write_safetensors(tmp_path / "missing.safetensors", missing, data)
+    with pytest.raises(advplan.Error, match="tensor 'conv3.bias' is missing"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "missing.safetensors"))
+    foreign = json.loads(json.dumps(header))
+    foreign["__metadata__"]["format"] = "something else"
+    write_safetensors(tmp_path / "foreign.safetensors", foreign, data)
+    with pytest.raises(advplan.Error, match="not an advplan discriminator"):
+        advplan.DiscriminatorNetwork.load(str(tmp_path / "foreign.safetensors"))
+    with pytest.raises(ValueError, match="not an advplan discriminator"):
+        D.load_discriminator(tmp_path / "foreign.safetensors")
+
+    # A network made for another encoder is refused by the cost, saying what differs.
+    other = D.export_discriminator(D.Discriminator(D.Architecture(samples=20)), tmp_path / "k20.safetensors",
+                                   key_links=encoder.key_links)
+    with pytest.raises(ValueError, match=r"network takes 20 × 6 inputs, the encoder makes 30 × 6"):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(other)))
+    old_rule = D.export_discriminator(model, tmp_path / "rule.safetensors", key_links=encoder.key_links,
+                                      resampling="arc_length")
+    with pytest.raises(ValueError, match="resampling 'arc_length'"):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(old_rule)))
+    with pytest.raises(ValueError, match="phi must be"):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(good)), phi="log")
+
+
+def test_planner_learns_to_bulge_like_the_demonstrations(tmp_path: Path) -> None:
+    """Demonstrations bend the elbow on the way; the naive planner keeps it straight. With a small
+    trained D in the cost, the plans bend it too."""
+    robot = planar.two_link_arm()
+    world = advplan.CollisionWorld(robot)
+    encoder = advplan.MotionEncoder(robot, ["base", "elbow", "hand"], 30)
+    start, goal = np.array([0.0, 0.5]), np.array([1.5, 0.5])
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 20)[:, None]
+    demos = [np.hstack([1.5 * t, 0.5 + h * np.sin(np.pi * t)]) for h in rng.uniform(0.8, 1.2, 40)]
+    problem = advplan.PlanningProblem(world, start, goal)
+    naive_settings = advplan.RrtStarSettings(max_iterations=400, range=0.3, resolution=0.02)
+    naive = advplan.plan_many([problem] * 30, naive_settings, threads=2)
+    bend = lambda path: np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, len(path)), path[:, 1]).max()  # noqa: E731
+    naive_bend = np.median([bend(r.path) for r in naive])
+    assert naive_bend < 0.7
+
+    model, history = D.train_discriminator(D.prefix_encodings(encoder, demos),
+                                           D.prefix_encodings(encoder, [r.path for r in naive]),
+                                           D.TrainingSettings(epochs=10, seed=0, progress=False))
+    assert history[-1]["val_accuracy"] > 0.8  # the shortest prefixes of both classes look alike
+    network = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(model, tmp_path / "d.safetensors",
+                                                                        key_links=encoder.key_links)))
+    # A briefly trained D is unsure (its loss stays near 0.5), so its term gets a weight of 5.
+    cost = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(2)),
+                                    (5.0, advplan.DiscriminatorCost(encoder, network))])
+    learned_problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+    learned = advplan.plan_many([learned_problem] * 6, advplan.RrtStarSettings(max_iterations=2000, range=0.3,
+                                                                               resolution=0.02), threads=2)
+    for r in learned:
+        assert r.status == advplan.PlanStatus.exact
+        assert r.cost == pytest.approx(cost.evaluate_path(r.path), rel=1e-6)
+    learned_bend = np.median([bend(r.path) for r in learned])
+    assert learned_bend > naive_bend + 0.4, f"learned {learned_bend:.2f} vs naive {naive_bend:.2f}"
