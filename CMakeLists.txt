@@ -5,6 +5,9 @@ project(advplan VERSION 0.1.0 LANGUAGES CXX)
 
 option(ADVPLAN_BUILD_TESTS "Build the GoogleTest suite (tests/cpp)" ON)
 option(ADVPLAN_BUILD_PYTHON "Build the pybind11 extension advplan._core" ON)
+# advplan is built where it runs (pip builds it from source), so it may use that CPU's vector
+# units: the discriminator's forward pass and FK gain several times. Turn off for portable wheels.
+option(ADVPLAN_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,6 +16,10 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+if(ADVPLAN_NATIVE)
+  add_compile_options(-march=native)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

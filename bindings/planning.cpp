@@ -156,7 +156,8 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("time_s", &PlanStats::time_s)
       .def_readonly("time_nearest_s", &PlanStats::time_nearest_s)
       .def_readonly("time_collision_s", &PlanStats::time_collision_s)
-      .def_readonly("time_cost_s", &PlanStats::time_cost_s);
+      .def_readonly("time_cost_s", &PlanStats::time_cost_s, "Scoring prefixes and edges (the network, for a DiscriminatorCost).")
+      .def_readonly("time_features_s", &PlanStats::time_features_s, "Per-node features (key-point forward kinematics).");
   py::class_<PlanResult>(m, "PlanResult")
       .def_readonly("status", &PlanResult::status)
       .def_property_readonly("path", [](const PlanResult& r) { return r.path; }, "(N, dof), start first; empty without a solution.")

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -171,29 +172,101 @@ long long DiscriminatorNetwork::multiply_adds() const {
   return total;
 }
 
+namespace {
+
+constexpr int kBlock = 16;  // output channels per vector accumulator (one AVX-512 register)
+using Block = Eigen::Array<float, kBlock, 1>;
+
+}  // namespace
+
 void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits) const {
   if (batch <= 0) return;
-  thread_local MatrixRf columns, activation_a, activation_b;
+  thread_local std::vector<float> activation_a, activation_b;
   const float* in = inputs;
-  MatrixRf* out = &activation_a;
+  std::vector<float>* out = &activation_a;
   for (const Conv& conv : convs_) {
-    // im2col: one row per (sample, output position), columns (tap, channel); zero padding.
-    columns.setZero(static_cast<Eigen::Index>(batch) * conv.out_length, conv.kernel * conv.in_channels);
+    // Direct convolution, channel-last: each output position accumulates kernel × in_channels
+    // broadcast-multiply-adds into blocks of 16 output channels, which the compiler keeps in
+    // vector registers. (An im2col GEMM spends more on packing than on arithmetic at this size.)
+    out->resize(static_cast<std::size_t>(batch) * conv.out_length * conv.out_channels);
+    const float* weight = conv.weight.data();  // row (tap, channel) holds out_channels weights
     for (int b = 0; b < batch; ++b) {
       const float* x = in + static_cast<std::size_t>(b) * conv.in_length * conv.in_channels;
-      for (int l = 0; l < conv.out_length; ++l) {
-        float* row = columns.data() + (static_cast<std::size_t>(b) * conv.out_length + l) * conv.kernel * conv.in_channels;
-        for (int j = 0; j < conv.kernel; ++j) {
-          const int position = l * conv.stride - conv.padding + j;
-          if (position < 0 || position >= conv.in_length) continue;
-          std::memcpy(row + j * conv.in_channels, x + static_cast<std::size_t>(position) * conv.in_channels,
-                      sizeof(float) * conv.in_channels);
+      float* y_sample = out->data() + static_cast<std::size_t>(b) * conv.out_length * conv.out_channels;
+      int l = 0;
+      // Four (or two) output positions at a time share each weight load; the borders (where
+      // taps fall into the padding) and leftover positions take the general path.
+      const int inner_first = (conv.padding + conv.stride - 1) / conv.stride;
+      const int inner_last = (conv.in_length + conv.padding - conv.kernel) / conv.stride;  // last l with all taps inside
+      auto general = [&](int position) {
+        float* y = y_sample + static_cast<std::size_t>(position) * conv.out_channels;
+        const int first_tap = std::max(0, conv.padding - position * conv.stride);
+        const int last_tap = std::min(conv.kernel, conv.in_length + conv.padding - position * conv.stride);
+        int o = 0;
+        for (; o + kBlock <= conv.out_channels; o += kBlock) {
+          Block acc = Eigen::Map<const Block>(conv.bias.data() + o);
+          for (int j = first_tap; j < last_tap; ++j) {
+            const float* x_row = x + static_cast<std::size_t>(position * conv.stride - conv.padding + j) * conv.in_channels;
+            const float* w_row = weight + static_cast<std::size_t>(j) * conv.in_channels * conv.out_channels + o;
+            for (int c = 0; c < conv.in_channels; ++c) acc += x_row[c] * Eigen::Map<const Block>(w_row + c * conv.out_channels);
+          }
+          Eigen::Map<Block>(y + o) = acc.max(0.0f);
         }
+        for (; o < conv.out_channels; ++o) {  // channels beyond the last full block
+          float acc = conv.bias[o];
+          for (int j = first_tap; j < last_tap; ++j) {
+            const float* x_row = x + static_cast<std::size_t>(position * conv.stride - conv.padding + j) * conv.in_channels;
+            for (int c = 0; c < conv.in_channels; ++c) acc += x_row[c] * conv.weight(j * conv.in_channels + c, o);
+          }
+          y[o] = std::max(acc, 0.0f);
+        }
+      };
+      const bool paired = conv.out_channels % kBlock == 0;
+      for (; l < conv.out_length; ++l) {
+        if (!paired || l < inner_first || l + 1 > inner_last) {
+          general(l);
+          continue;
+        }
+        if (l + 3 <= inner_last) {  // four positions share each weight load
+          const float* xs = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
+          const std::size_t step = static_cast<std::size_t>(conv.stride) * conv.in_channels;
+          float* ys = y_sample + static_cast<std::size_t>(l) * conv.out_channels;
+          for (int o = 0; o < conv.out_channels; o += kBlock) {
+            Block acc0 = Eigen::Map<const Block>(conv.bias.data() + o), acc1 = acc0, acc2 = acc0, acc3 = acc0;
+            const int taps = conv.kernel * conv.in_channels;
+            for (int r = 0; r < taps; ++r) {
+              const Eigen::Map<const Block> w(weight + static_cast<std::size_t>(r) * conv.out_channels + o);
+              acc0 += xs[r] * w;
+              acc1 += xs[r + step] * w;
+              acc2 += xs[r + 2 * step] * w;
+              acc3 += xs[r + 3 * step] * w;
+            }
+            Eigen::Map<Block>(ys + o) = acc0.max(0.0f);
+            Eigen::Map<Block>(ys + conv.out_channels + o) = acc1.max(0.0f);
+            Eigen::Map<Block>(ys + 2 * conv.out_channels + o) = acc2.max(0.0f);
+            Eigen::Map<Block>(ys + 3 * conv.out_channels + o) = acc3.max(0.0f);
+          }
+          l += 3;
+          continue;
+        }
+        float* y0 = y_sample + static_cast<std::size_t>(l) * conv.out_channels;
+        float* y1 = y0 + conv.out_channels;
+        const float* x0 = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
+        const float* x1 = x0 + static_cast<std::size_t>(conv.stride) * conv.in_channels;
+        for (int o = 0; o < conv.out_channels; o += kBlock) {
+          Block acc0 = Eigen::Map<const Block>(conv.bias.data() + o), acc1 = acc0;
+          const int taps = conv.kernel * conv.in_channels;  // (tap, channel) rows are contiguous in x too
+          for (int r = 0; r < taps; ++r) {
+            const Eigen::Map<const Block> w(weight + static_cast<std::size_t>(r) * conv.out_channels + o);
+            acc0 += x0[r] * w;
+            acc1 += x1[r] * w;
+          }
+          Eigen::Map<Block>(y0 + o) = acc0.max(0.0f);
+          Eigen::Map<Block>(y1 + o) = acc1.max(0.0f);
+        }
+        ++l;
       }
     }
-    out->noalias() = columns * conv.weight;
-    out->rowwise() += conv.bias;
-    *out = out->cwiseMax(0.0f);
     in = out->data();
     out = out == &activation_a ? &activation_b : &activation_a;
   }

@@ -282,7 +282,7 @@ PlanResult Solver::run() {
   const int feature_size = cost_->feature_size();
   std::vector<double> feature_new(static_cast<std::size_t>(feature_size));
   {
-    ScopedTimer timer(result_.stats.time_cost_s);
+    ScopedTimer timer(result_.stats.time_features_s);
     cost_->compute_features(p_.start.data(), feature_new.data());
   }
   double root_cost = 0.0;
@@ -320,7 +320,7 @@ PlanResult Solver::run() {
     q_new = distance > s_.range ? Eigen::VectorXd(q_near + (q_rand - q_near) * (s_.range / distance)) : q_rand;
     if (!motion_valid(q_near, q_new)) continue;
     {
-      ScopedTimer timer(stats.time_cost_s);
+      ScopedTimer timer(stats.time_features_s);
       cost_->compute_features(q_new.data(), feature_new.data());
     }
 
