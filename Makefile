@@ -23,6 +23,7 @@ test: setup
 bench: setup
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/planners.py
+	$(PY) benchmarks/discriminator.py
 
 setup: system-deps $(VENV)/.installed
 
