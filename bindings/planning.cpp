@@ -151,7 +151,10 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("cost_evaluations", &PlanStats::cost_evaluations)
       .def_readonly("cost_batches", &PlanStats::cost_batches)
       .def_readonly("rewires", &PlanStats::rewires)
-      .def_readonly("cost_recomputations", &PlanStats::cost_recomputations)
+      .def_readonly("stale_marked", &PlanStats::stale_marked,
+                    "Descendants marked stale by rewires: what an eager scheme would recompute.")
+      .def_readonly("cost_recomputations", &PlanStats::cost_recomputations,
+                    "Stale costs actually recomputed, lazily, before they were next compared.")
       .def_readonly("valid_goals", &PlanStats::valid_goals)
       .def_readonly("time_s", &PlanStats::time_s)
       .def_readonly("time_nearest_s", &PlanStats::time_nearest_s)

@@ -193,6 +193,7 @@ void Solver::mark_subtree_stale(int node) {
     const int n = stack_.back();
     stack_.pop_back();
     tree_.cost_stale[n] = 1;
+    ++result_.stats.stale_marked;
     stack_.insert(stack_.end(), tree_.children[n].begin(), tree_.children[n].end());
   }
 }

@@ -48,7 +48,8 @@ struct PlanStats {
   long long cost_evaluations = 0;   ///< prefixes scored plus edge costs computed
   long long cost_batches = 0;       ///< calls of Cost::evaluate
   long long rewires = 0;
-  long long cost_recomputations = 0;  ///< node costs recomputed after an ancestor was rewired
+  long long stale_marked = 0;         ///< descendants marked stale by rewires (an eager scheme's recomputations)
+  long long cost_recomputations = 0;  ///< stale node costs actually recomputed (lazily, when next compared)
   int valid_goals = 0;
   double time_s = 0;
   double time_nearest_s = 0;
