@@ -14,13 +14,34 @@ def main(argv: list[str] | None = None) -> int:
     maze.add_argument("--out", default="maze.png", help="PNG to write")
     maze.add_argument("--iterations", type=int, default=5000)
     maze.add_argument("--seed", type=int, default=1)
+    sphere = commands.add_parser("sphere", help="the invisible-sphere experiment (Virga et al., Section IV-A)")
+    sphere.add_argument("--out", required=True, help="run folder (results.json, results.md, PNG, per-iteration data)")
+    sphere.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 3)")
+    sphere.add_argument("--quick", action="store_true", help="a few queries and small budgets (tests, CI)")
+    sphere.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
     args = parser.parse_args(argv)
+    if args.command == "sphere":
+        return _sphere(args)
     if args.command == "demo":
         from advplan.demo import run
 
         run()
     elif args.command == "maze":
         _maze(args.out, args.iterations, args.seed)
+    return 0
+
+
+def _sphere(args: argparse.Namespace) -> int:
+    from advplan.experiments.sphere import SphereExperiment, SphereSettings
+
+    settings = SphereSettings.quick() if args.quick else SphereSettings()
+    if args.iterations is not None:
+        settings.loop.iterations = args.iterations
+    summary = SphereExperiment(settings, args.out).run(resume=args.resume)
+    from pathlib import Path
+
+    print((Path(args.out) / "results.md").read_text())
+    print(f"wrote {args.out}/results.json, results.md, success.png ({summary['wall_time_s']:.1f} s)")
     return 0
 
 

@@ -1,0 +1,146 @@
+"""The incremental adversarial loop of Virga et al. (2018).
+
+Iteration 0 plans every query with the ordinary cost only ("naive"). Iteration i ≥ 1 trains the
+discriminator on the demonstrations against all planner motions so far (every prefix of each), then
+plans every query again with path length + weight · φ(D(r(prefix))) as the cost. Each iteration is
+written to the run folder as a whole (weights, paths, metrics), so a run resumes after a crash or a
+kill from its last complete iteration, and ends with the same results as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import advplan
+from advplan import discriminator as D
+from advplan.runs import IterationFolder, complete_iterations, load_paths, save_paths, write_json
+
+
+@dataclass
+class Query:
+    """A start (dof,) and a goal set (G, dof)."""
+
+    start: np.ndarray
+    goals: np.ndarray
+
+
+@dataclass
+class LoopSettings:
+    iterations: int = 3
+    discriminator_weight: float = 1.0
+    phi: str = "neg_log"
+    goal_tolerance: float = 0.01
+    #: RrtStarSettings fields for every plan (the seed is derived per iteration and query).
+    planner: dict[str, Any] = field(default_factory=lambda: {"max_iterations": 2000, "range": 0.5,
+                                                              "resolution": 0.02})
+    training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(progress=False))
+    threads: int = 2
+    seed: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+#: Called after each iteration's planning with (iteration, results, the cost planned with); returns
+#: metrics to record (it may plan held-out queries with the same cost).
+Evaluation = Callable[[int, list[advplan.PlanResult], advplan.Cost], dict[str, Any]]
+
+
+class AdversarialLoop:
+    def __init__(self, world: advplan.CollisionWorld, encoder: advplan.MotionEncoder,
+                 demonstrations: Sequence[np.ndarray], queries: Sequence[Query], settings: LoopSettings,
+                 run: str | Path, evaluate: Evaluation | None = None, *, key_point_demonstrations: bool = False,
+                 progress: bool = True) -> None:
+        if not queries:
+            raise ValueError("AdversarialLoop: no queries")
+        if not demonstrations:
+            raise ValueError("AdversarialLoop: no demonstrations")
+        if settings.iterations < 0:
+            raise ValueError(f"iterations must be ≥ 0, got {settings.iterations}")
+        self.world, self.encoder, self.settings = world, encoder, settings
+        self.queries = list(queries)
+        self.real = D.prefix_encodings(encoder, demonstrations, key_points=key_point_demonstrations)
+        self.run_dir = Path(run)
+        self.evaluate = evaluate
+        self.progress = progress
+
+    # ---- planning ----
+    def cost(self, network: advplan.DiscriminatorNetwork | None) -> advplan.Cost:
+        """Path length, plus weight · φ(D(r(prefix))) once there is a discriminator."""
+        length = advplan.JointPathLength(self.world.robot.dof)
+        if network is None:
+            return length
+        adversarial = advplan.DiscriminatorCost(self.encoder, network, self.settings.phi)
+        return advplan.WeightedSumCost([(1.0, length), (self.settings.discriminator_weight, adversarial)])
+
+    def plan(self, queries: Sequence[Query], cost: advplan.Cost, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
+        problems = [advplan.PlanningProblem(self.world, q.start, q.goals, goal_tolerance=self.settings.goal_tolerance,
+                                            cost=cost) for q in queries]
+        settings = advplan.RrtStarSettings(**self.settings.planner)
+        settings.seed = advplan.derive_seed(self.settings.seed + salt, iteration)
+        return advplan.plan_many(problems, settings, threads=self.settings.threads)
+
+    def _fake(self, iterations: list[int]) -> np.ndarray:
+        paths = [p for i in iterations for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
+        return D.prefix_encodings(self.encoder, paths)
+
+    # ---- the loop ----
+    def run(self, resume: bool = False) -> list[dict[str, Any]]:
+        """Runs (or, with resume, continues) the loop; returns every iteration's metrics."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        settings_file = self.run_dir / "settings.json"
+        recorded = {"settings": self.settings.to_json(), "version": advplan.__version__,
+                    "queries": len(self.queries), "real_samples": len(self.real)}
+        done = complete_iterations(self.run_dir)
+        if done and not resume:
+            raise FileExistsError(f"{self.run_dir} already holds iterations {done}; resume, or choose another folder")
+        if done:
+            saved = json.loads(settings_file.read_text())
+            if saved["settings"] != json.loads(json.dumps(recorded["settings"])):
+                raise ValueError(f"{settings_file}: the run was started with other settings; resume with the same ones")
+        write_json(settings_file, recorded)
+        metrics = [json.loads((self.run_dir / f"iteration_{i:03d}" / "metrics.json").read_text()) for i in done]
+        if done != list(range(len(done))):
+            raise ValueError(f"{self.run_dir}: iterations {done} are not consecutive from 0")
+        from tqdm.auto import tqdm
+
+        bar = tqdm(range(len(done), self.settings.iterations + 1), desc="adversarial iterations",
+                   disable=not self.progress, initial=len(done), total=self.settings.iterations + 1)
+        for iteration in bar:
+            record: dict[str, Any] = {"iteration": iteration}
+            with IterationFolder(self.run_dir, iteration) as folder:
+                network = None
+                if iteration > 0:
+                    start = time.perf_counter()
+                    fake = self._fake(list(range(iteration)))
+                    training = dataclasses.replace(self.settings.training, seed=self.settings.training.seed + iteration)
+                    model, history = D.train_discriminator(self.real, fake, training)
+                    weights = D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
+                                                     phi=self.settings.phi)
+                    network = advplan.DiscriminatorNetwork.load(str(weights))
+                    record.update(train_seconds=time.perf_counter() - start, real_samples=len(self.real),
+                                  fake_samples=len(fake), **{k: v for k, v in history[-1].items() if k.startswith("val_")})
+                start = time.perf_counter()
+                cost = self.cost(network)
+                results = self.plan(self.queries, cost, iteration)
+                record["plan_seconds"] = time.perf_counter() - start
+                record["solved"] = float(np.mean([r.status == advplan.PlanStatus.exact for r in results]))
+                lengths = [float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum()) for r in results if len(r.path) >= 2]
+                record["mean_path_length"] = float(np.mean(lengths)) if lengths else float("nan")
+                save_paths(folder / "paths.npz", [r.path for r in results])
+                if self.evaluate is not None:
+                    record.update(self.evaluate(iteration, results, cost))
+                write_json(folder / "metrics.json", record)
+            metrics.append(record)
+            write_json(self.run_dir / "results.json", {"settings": recorded["settings"], "iterations": metrics})
+            bar.write("iteration {iteration}: ".format(**record) + ", ".join(
+                f"{k} {v:.3g}" for k, v in record.items() if k != "iteration" and isinstance(v, (int, float))))
+        return metrics

@@ -1,0 +1,180 @@
+"""The invisible-sphere experiment (Virga et al. 2018, Section IV-A).
+
+The human arm, a solid sphere in front of it, starts with the arm down at the side and goal poses on
+a line behind the sphere. Demonstrations are the paths planned *with* the sphere as an obstacle; the
+loop then plans the same queries with the sphere removed, naive at iteration 0 and with the learned
+discriminator after. A plan succeeds when the whole arm, checked densely along the path, never meets
+the sphere. Held-out queries (other starts and goals on and near the line) are planned with the same
+cost at every iteration and never trained on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import advplan
+from advplan import discriminator as D
+from advplan.adversarial import AdversarialLoop, LoopSettings, Query
+from advplan.runs import write_json, write_text
+
+#: Virga et al., Table I: success rate at iterations 0 (naive), 1, 2, 3.
+PAPER_SUCCESS = [0.1270, 0.2216, 0.2593, 0.3625]
+
+
+@dataclass
+class SphereSettings:
+    sphere_centre: tuple[float, float, float] = (0.25, -0.28, 0.10)
+    sphere_radius: float = 0.12
+    #: Goal hand positions: evenly spaced on the segment line_start → line_end (torso frame, m).
+    line_start: tuple[float, float, float] = (0.50, -0.45, 0.12)
+    line_end: tuple[float, float, float] = (0.50, -0.05, 0.40)
+    starts: int = 10
+    goals: int = 21
+    heldout_starts: int = 3
+    heldout_goals: int = 5
+    goal_set_size: int = 8
+    check_resolution: float = 0.01
+    loop: LoopSettings = field(default_factory=LoopSettings)
+    seed: int = 0
+
+    @classmethod
+    def quick(cls) -> "SphereSettings":
+        """A few queries and small budgets: for tests and CI."""
+        loop = LoopSettings(iterations=1, planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05},
+                            training=D.TrainingSettings(epochs=2, progress=False))
+        return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=2, goal_set_size=4, check_resolution=0.02,
+                   loop=loop)
+
+
+class SphereExperiment:
+    def __init__(self, settings: SphereSettings, run: str | Path) -> None:
+        self.settings = settings
+        self.run_dir = Path(run)
+        self.arm = advplan.human_arm()
+        self.free = advplan.CollisionWorld(self.arm)
+        self.with_sphere = advplan.CollisionWorld(self.arm)
+        self.with_sphere.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius), np.array(settings.sphere_centre))
+        # Success is judged against the sphere alone (limits and self-collision hold by planning).
+        self.sphere_only = advplan.CollisionWorld(self.arm, self_collision=False)
+        self.sphere_only.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius), np.array(settings.sphere_centre))
+
+    # ---- the scene ----
+    def starts(self, count: int, seed: int) -> list[np.ndarray]:
+        """Arm down at the side, varied: seeded, valid with the sphere."""
+        rng = np.random.default_rng(seed)
+        base = np.array([1.2, 0.2, 0.0, 0.3, 0.0, 0.0, 0.0])
+        found: list[np.ndarray] = []
+        while len(found) < count:
+            q = np.clip(base + rng.normal(0, [0.2, 0.25, 0.3, 0.2, 0.2, 0.3, 0.3]), self.arm.lower_limits, self.arm.upper_limits)
+            if self.with_sphere.is_valid(q):
+                found.append(q)
+        return found
+
+    def goal_positions(self, count: int, offset: float = 0.0) -> np.ndarray:
+        a, b = np.array(self.settings.line_start), np.array(self.settings.line_end)
+        t = np.linspace(0, 1, count)[:, None] if count > 1 else np.array([[0.5]])
+        return a + t * (b - a) + np.array([offset, 0.0, 0.0])
+
+    def goal_set(self, position: np.ndarray, seed: int) -> np.ndarray:
+        """Hand at `position` (any orientation): shoulder_2 spread over its range, IK for the rest,
+        valid *with* the sphere, so that success is possible."""
+        target = np.eye(4)
+        target[:3, 3] = position
+        ik = advplan.IkSettings(orientation=False, seed=seed)
+        return advplan.sample_goal_set(self.with_sphere, "hand", target, "shoulder_2", self.settings.goal_set_size, ik)
+
+    def queries(self, starts: list[np.ndarray], positions: np.ndarray, seed: int) -> list[Query]:
+        sets = [self.goal_set(p, seed + i) for i, p in enumerate(positions)]
+        return [Query(s, g) for s in starts for g in sets if len(g)]
+
+    # ---- judging ----
+    def succeeded(self, result: advplan.PlanResult) -> bool:
+        path = result.path
+        if result.status != advplan.PlanStatus.exact or len(path) < 2:
+            return False
+        return all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution) for a, b in zip(path[:-1], path[1:]))
+
+    def run(self, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+        s = self.settings
+        wall = time.perf_counter()
+        stages: dict[str, float] = {}
+        t = time.perf_counter()
+        train_queries = self.queries(self.starts(s.starts, s.seed), self.goal_positions(s.goals), s.seed)
+        heldout = self.queries(self.starts(s.heldout_starts, s.seed + 1000),
+                               self.goal_positions(s.heldout_goals, offset=0.03), s.seed + 2000)
+        stages["scene_s"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        planner = advplan.RrtStarSettings(**s.loop.planner)
+        planner.seed = advplan.derive_seed(s.seed, 999)
+        demos = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals,
+                                                           goal_tolerance=s.loop.goal_tolerance) for q in train_queries],
+                                  planner, threads=s.loop.threads)
+        demonstrations = [r.path for r in demos if r.status == advplan.PlanStatus.exact]
+        stages["demonstrations_s"] = time.perf_counter() - t
+
+        encoder = advplan.MotionEncoder(self.arm)
+        loop: AdversarialLoop
+
+        def evaluate(iteration: int, results: list[advplan.PlanResult], cost: advplan.Cost) -> dict[str, Any]:
+            held = loop.plan(heldout, cost, iteration, salt=1)
+            return {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
+                    "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
+                    "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
+
+        loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
+                               progress=progress)
+        iterations = loop.run(resume=resume)
+        summary = {
+            "settings": dataclasses.asdict(s), "version": advplan.__version__,
+            "training_queries": len(train_queries), "heldout_queries": len(heldout),
+            "demonstrations": len(demonstrations), "stages": stages,
+            "wall_time_s": time.perf_counter() - wall, "iterations": iterations,
+        }
+        write_json(self.run_dir / "results.json", summary)
+        write_text(self.run_dir / "results.md", table(summary))
+        plot_success(summary, self.run_dir / "success.png")
+        return summary
+
+
+def table(summary: dict[str, Any]) -> str:
+    lines = ["| iteration | success (ours) | held-out success | success (paper) | mean path length | D val. accuracy | plan s | train s |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for record in summary["iterations"]:
+        i = record["iteration"]
+        paper = f"{PAPER_SUCCESS[i]:.2%}" if i < len(PAPER_SUCCESS) else "–"
+        accuracy = f"{record['val_accuracy']:.2%}" if "val_accuracy" in record else "–"
+        train = f"{record['train_seconds']:.1f}" if "train_seconds" in record else "–"
+        lines.append(f"| {i}{' (naive)' if i == 0 else ''} | {record['success_rate']:.2%} | {record['heldout_success_rate']:.2%} | "
+                     f"{paper} | {record['mean_path_length']:.3f} | {accuracy} | {record['plan_seconds']:.1f} | {train} |")
+    lines.append("")
+    lines.append(f"{summary['training_queries']} training queries, {summary['heldout_queries']} held-out, "
+                 f"{summary['demonstrations']} demonstrations; wall time {summary['wall_time_s']:.1f} s.")
+    return "\n".join(lines) + "\n"
+
+
+def plot_success(summary: dict[str, Any], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    its = [r["iteration"] for r in summary["iterations"]]
+    figure, axis = plt.subplots(figsize=(5, 3.5))
+    axis.plot(its, [r["success_rate"] for r in summary["iterations"]], "o-", label="advplan, training queries")
+    axis.plot(its, [r["heldout_success_rate"] for r in summary["iterations"]], "s--", label="advplan, held-out")
+    axis.plot(range(len(PAPER_SUCCESS)), PAPER_SUCCESS, "k^:", label="Virga et al., Table I")
+    axis.set_xlabel("iteration (0 = naive)")
+    axis.set_ylabel("success rate (sphere avoided)")
+    axis.set_ylim(0, 1.05)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)

@@ -1,0 +1,82 @@
+"""Run folders: everything a long run writes goes into one folder, atomically, so that an
+interrupted run resumes from its last complete iteration."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def write_json(path: Path, payload: Any) -> None:
+    """Writes JSON via a temporary file and a rename: readers see the old file or the new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as handle:
+        json.dump(payload, handle, indent=2, default=_jsonable)
+        handle.write("\n")
+    os.replace(handle.name, path)
+
+
+def write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as handle:
+        handle.write(text)
+    os.replace(handle.name, path)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+class IterationFolder:
+    """iteration_NNN/ in a run folder. It is filled under a temporary name and renamed into place
+    when complete, so a folder with the final name is always whole."""
+
+    def __init__(self, run: Path, iteration: int) -> None:
+        self.final = run / f"iteration_{iteration:03d}"
+        self.partial = run / f".iteration_{iteration:03d}.partial"
+
+    def __enter__(self) -> Path:
+        shutil.rmtree(self.partial, ignore_errors=True)  # the remains of an interrupted attempt
+        self.partial.mkdir(parents=True)
+        return self.partial
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            shutil.rmtree(self.final, ignore_errors=True)
+            os.replace(self.partial, self.final)
+
+
+def complete_iterations(run: Path) -> list[int]:
+    """Indices of the complete iteration folders, in order."""
+    found = []
+    for child in run.glob("iteration_*"):
+        if child.is_dir() and (child / "metrics.json").is_file():
+            found.append(int(child.name.split("_")[1]))
+    return sorted(found)
+
+
+def save_paths(path: Path, paths: list[np.ndarray]) -> None:
+    """Paths of differing lengths in one npz: concatenated states and their offsets."""
+    lengths = np.array([len(p) for p in paths], dtype=np.int64)
+    states = np.concatenate([np.asarray(p, dtype=float) for p in paths]) if paths else np.zeros((0, 0))
+    with open(path, "wb") as handle:
+        np.savez_compressed(handle, states=states, lengths=lengths)
+
+
+def load_paths(path: Path) -> list[np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        states, lengths = data["states"], data["lengths"]
+    offsets = np.concatenate([[0], np.cumsum(lengths)])
+    return [states[offsets[i]:offsets[i + 1]] for i in range(len(lengths))]

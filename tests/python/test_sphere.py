@@ -1,0 +1,65 @@
+"""The adversarial loop through the quick sphere experiment: files, resume after kill -9."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+TIMING = ("seconds", "wall_time", "plan_s", "train_s", "_s")
+
+
+def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "advplan.cli", *args], capture_output=True, text=True, timeout=timeout,
+                          check=True)
+
+
+def without_timings(iterations: list[dict]) -> list[dict]:
+    return [{k: v for k, v in record.items() if not any(k.endswith(t) for t in TIMING)} for record in iterations]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("sphere") / "run"
+    run_cli("sphere", "--quick", "--out", str(out))
+    return out
+
+
+def test_quick_run_writes_the_run_folder(quick_run: Path) -> None:
+    results = json.loads((quick_run / "results.json").read_text())
+    assert [r["iteration"] for r in results["iterations"]] == [0, 1]
+    for record in results["iterations"]:
+        assert 0 <= record["success_rate"] <= 1 and 0 <= record["heldout_success_rate"] <= 1
+    assert "val_accuracy" in results["iterations"][1] and results["wall_time_s"] > 0
+    assert (quick_run / "iteration_001" / "weights.safetensors").is_file()
+    assert (quick_run / "iteration_000" / "paths.npz").is_file()
+    assert "| 0 (naive) |" in (quick_run / "results.md").read_text()
+    assert (quick_run / "success.png").read_bytes()[:4] == b"\x89PNG"
+    settings = json.loads((quick_run / "settings.json").read_text())
+    assert settings["version"] and settings["settings"]["iterations"] == 1
+    with pytest.raises(subprocess.CalledProcessError):  # a finished run is not overwritten
+        run_cli("sphere", "--quick", "--out", str(quick_run))
+
+
+def test_resume_after_kill_equals_an_uninterrupted_run(quick_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "killed"
+    process = subprocess.Popen([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not (out / "iteration_000" / "metrics.json").exists():
+        assert process.poll() is None, "the run ended before it could be killed"
+        assert time.time() < deadline
+        time.sleep(0.02)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert not (out / "iteration_001").exists(), "killed too late to test resuming"
+    run_cli("sphere", "--quick", "--out", str(out), "--resume")
+    resumed = json.loads((out / "results.json").read_text())["iterations"]
+    uninterrupted = json.loads((quick_run / "results.json").read_text())["iterations"]
+    assert without_timings(resumed) == without_timings(uninterrupted)
