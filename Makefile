@@ -8,12 +8,15 @@ PY := $(VENV)/bin/python
 BUILD_DIR := build/dev
 PIP := $(PY) -m pip --disable-pip-version-check -q
 DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
-                    cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4"
+                    cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
+                    nbformat nbclient ipykernel
 
 .PHONY: demo test test-cpp test-python bench setup system-deps clean
 
+# The main job: the invisible-sphere experiment, into runs/sphere (resumes an interrupted run;
+# delete runs/sphere to start over).
 demo: setup
-	$(VENV)/bin/advplan demo
+	$(VENV)/bin/advplan sphere --out runs/sphere --resume
 
 test: setup
 	cmake --build $(BUILD_DIR) --parallel

@@ -40,13 +40,19 @@ class SphereSettings:
     heldout_goals: int = 5
     goal_set_size: int = 8
     check_resolution: float = 0.01
-    loop: LoopSettings = field(default_factory=LoopSettings)
+    loop: LoopSettings = field(default_factory=lambda: LoopSettings(
+        iterations=3, discriminator_weight=5.0,
+        # A connection radius beyond the step lets choose-parent and rewiring pick among many
+        # prefixes, which is how the discriminator shapes the tree; with neighbours only within
+        # `range` a 7-D tree offers about one parent per node and D has little to choose from.
+        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "neighbour_radius": 1.5}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> "SphereSettings":
         """A few queries and small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05},
+        loop = LoopSettings(iterations=1, discriminator_weight=5.0,
+                            planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
                             training=D.TrainingSettings(epochs=2, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=2, goal_set_size=4, check_resolution=0.02,
                    loop=loop)
@@ -140,7 +146,49 @@ class SphereExperiment:
         write_json(self.run_dir / "results.json", summary)
         write_text(self.run_dir / "results.md", table(summary))
         plot_success(summary, self.run_dir / "success.png")
+        self.plot_end_configurations(train_queries, self.run_dir / "end_configurations.png")
         return summary
+
+    def plot_end_configurations(self, queries: list[Query], out: Path) -> None:
+        """Top view like the paper's Figure 3: the sphere, and the arm at the middle of each plan,
+        naive (iteration 0) and learned (the last iteration); arms that meet the sphere in red."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.patches import Circle
+
+        from advplan.runs import complete_iterations, load_paths
+
+        done = complete_iterations(self.run_dir)
+        panels = [(0, "naive (iteration 0)"), (done[-1], f"learned (iteration {done[-1]})")] if done else []
+        figure, axes = plt.subplots(1, len(panels) + 1, figsize=(4.2 * (len(panels) + 1), 4.6), sharex=True, sharey=True)
+        targets = np.array([self.arm.link_positions(q.goals[0], ["hand"])[0] for q in queries])
+        keys = ["shoulder", "elbow", "hand"]
+
+        def scene(axis, title):
+            c = self.settings.sphere_centre
+            axis.add_patch(Circle((c[0], c[1]), self.settings.sphere_radius, color="0.7", zorder=0))
+            axis.plot(targets[:, 0], targets[:, 1], "k.", markersize=4)
+            axis.set_title(title, fontsize=9)
+            axis.set_aspect("equal")
+            axis.set_xlabel("x forward (m)")
+
+        scene(axes[0], "targets (hand goal positions)")
+        axes[0].set_ylabel("y left (m)")
+        for axis, (iteration, title) in zip(axes[1:], panels):
+            scene(axis, title)
+            for path in load_paths(self.run_dir / f"iteration_{iteration:03d}" / "paths.npz"):
+                if len(path) < 2:
+                    continue
+                hit = not all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution)
+                              for a, b in zip(path[:-1], path[1:]))
+                middle = path[len(path) // 2] if len(path) > 2 else (path[0] + path[1]) / 2
+                points = self.arm.link_positions(middle, keys)
+                axis.plot(points[:, 0], points[:, 1], "-", color="tab:red" if hit else "tab:blue", alpha=0.35, lw=1)
+        figure.tight_layout()
+        figure.savefig(out, dpi=110)
+        plt.close(figure)
 
 
 def table(summary: dict[str, Any]) -> str:
