@@ -9,7 +9,7 @@ BUILD_DIR := build/dev
 PIP := $(PY) -m pip --disable-pip-version-check -q
 DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
                     cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
-                    nbformat nbclient ipykernel
+                    nbformat nbclient ipykernel "ray>=2.9"
 
 .PHONY: demo test test-cpp test-python bench setup system-deps clean
 
@@ -19,6 +19,7 @@ demo: setup
 	$(VENV)/bin/advplan sphere --out runs/sphere --resume
 
 test: setup
+	$(PY) -m ruff check python tests benchmarks
 	cmake --build $(BUILD_DIR) --parallel
 	ctest --test-dir $(BUILD_DIR) --output-on-failure
 	$(PY) -m pytest -q

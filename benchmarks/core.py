@@ -53,10 +53,10 @@ def main() -> None:
         q = np.random.default_rng(0).uniform(robot.lower_limits, robot.upper_limits, (args.n, robot.dof))
         few = q[: args.n // 10]
         measured = {
-            "fk_single_per_s": rate(lambda: [robot.forward_kinematics(x) for x in few], len(few)),
-            "fk_batch_per_s": rate(lambda: robot.forward_kinematics(q), len(q)),
-            "check_single_per_s": rate(lambda: [world.is_valid(x) for x in few], len(few)),
-            "check_batch_per_s": rate(lambda: world.is_valid(q), len(q)),
+            "fk_single_per_s": rate(lambda r=robot, f=few: [r.forward_kinematics(x) for x in f], len(few)),
+            "fk_batch_per_s": rate(lambda r=robot, q=q: r.forward_kinematics(q), len(q)),
+            "check_single_per_s": rate(lambda w=world, f=few: [w.is_valid(x) for x in f], len(few)),
+            "check_batch_per_s": rate(lambda w=world, q=q: w.is_valid(q), len(q)),
         }
         rows.append({"scene": scene, "links": len(robot.link_names), "valid_fraction": float(world.is_valid(q).mean()),
                      **{k: round(v) for k, v in measured.items()}})

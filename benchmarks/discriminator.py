@@ -82,9 +82,9 @@ def main() -> None:
     for batch in BATCHES:
         x = inputs[:batch]
         tx = torch.from_numpy(x)
-        ours = evaluations_per_s(lambda: network.forward(x), batch)
+        ours = evaluations_per_s(lambda x=x: network.forward(x), batch)
         with torch.no_grad():
-            theirs = evaluations_per_s(lambda: model(tx), batch)
+            theirs = evaluations_per_s(lambda tx=tx: model(tx), batch)
         rows.append({"part": "inference", "batch": batch, "cpp_evaluations_per_s": round(ours),
                      "torch_evaluations_per_s": round(theirs), "speedup": round(ours / theirs, 2)})
         print(f"{batch:6d} {ours:12,.0f} {theirs:15,.0f} {ours / theirs:8.1f}×")

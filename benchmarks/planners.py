@@ -102,7 +102,8 @@ def main() -> None:
                     print(f"{scene:10s} q{q} seed {seed + 1} {planner:8s} {row['iterations_per_s']:10,.0f} it/s  "
                           + "  ".join(f"{t}s: {row[f'cost_at_{t}s']:.3f}" for t in CHECKPOINTS), flush=True)
 
-        def of(planner: str, key: str) -> list[float]:
+
+        def of(planner: str, key: str, scene: str = scene) -> list[float]:
             return [r[key] for r in rows if r["scene"] == scene and r["planner"] == planner]
 
         ips = {p: median(of(p, "iterations_per_s")) for p in PLANNERS}

@@ -160,7 +160,33 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("time_nearest_s", &PlanStats::time_nearest_s)
       .def_readonly("time_collision_s", &PlanStats::time_collision_s)
       .def_readonly("time_cost_s", &PlanStats::time_cost_s, "Scoring prefixes and edges (the network, for a DiscriminatorCost).")
-      .def_readonly("time_features_s", &PlanStats::time_features_s, "Per-node features (key-point forward kinematics).");
+      .def_readonly("time_features_s", &PlanStats::time_features_s, "Per-node features (key-point forward kinematics).")
+      .def(py::pickle(  // results travel between processes (Ray workers)
+          [](const PlanStats& s) {
+            return py::make_tuple(s.iterations, s.nodes, s.states_checked, s.motion_checks, s.cost_evaluations, s.cost_batches,
+                                  s.rewires, s.stale_marked, s.cost_recomputations, s.valid_goals, s.time_s, s.time_nearest_s,
+                                  s.time_collision_s, s.time_cost_s, s.time_features_s);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 15) throw py::value_error("PlanStats: bad pickled state");
+            PlanStats s;
+            s.iterations = t[0].cast<long long>();
+            s.nodes = t[1].cast<long long>();
+            s.states_checked = t[2].cast<long long>();
+            s.motion_checks = t[3].cast<long long>();
+            s.cost_evaluations = t[4].cast<long long>();
+            s.cost_batches = t[5].cast<long long>();
+            s.rewires = t[6].cast<long long>();
+            s.stale_marked = t[7].cast<long long>();
+            s.cost_recomputations = t[8].cast<long long>();
+            s.valid_goals = t[9].cast<int>();
+            s.time_s = t[10].cast<double>();
+            s.time_nearest_s = t[11].cast<double>();
+            s.time_collision_s = t[12].cast<double>();
+            s.time_cost_s = t[13].cast<double>();
+            s.time_features_s = t[14].cast<double>();
+            return s;
+          }));
   py::class_<PlanResult>(m, "PlanResult")
       .def_readonly("status", &PlanResult::status)
       .def_property_readonly("path", [](const PlanResult& r) { return r.path; }, "(N, dof), start first; empty without a solution.")
@@ -169,6 +195,25 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("stats", &PlanResult::stats)
       .def_property_readonly("cost_history", [](const PlanResult& r) { return history_array(r.cost_history); },
                              "(M, 3): iteration, seconds, best cost, at each improvement.")
+      .def(py::pickle(
+          [](const PlanResult& r) {
+            std::vector<std::tuple<long long, double, double>> history;
+            for (const auto& h : r.cost_history) history.emplace_back(h.iteration, h.time_s, h.cost);
+            return py::make_tuple(static_cast<int>(r.status), r.path, r.cost, r.goal_index, r.stats, history);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 6) throw py::value_error("PlanResult: bad pickled state");
+            PlanResult r;
+            r.status = static_cast<PlanStatus>(t[0].cast<int>());
+            r.path = t[1].cast<RowMatrixXd>();
+            r.cost = t[2].cast<double>();
+            r.goal_index = t[3].cast<int>();
+            r.stats = t[4].cast<PlanStats>();
+            for (const auto& [iteration, time_s, cost] : t[5].cast<std::vector<std::tuple<long long, double, double>>>()) {
+              r.cost_history.push_back({iteration, time_s, cost});
+            }
+            return r;
+          }))
       .def("__repr__", [](const PlanResult& r) {
         return "<PlanResult " + std::string(to_string(r.status)) + ", cost " + std::to_string(r.cost) + ", " +
                std::to_string(r.path.rows()) + " states, " + std::to_string(r.stats.iterations) + " iterations>";

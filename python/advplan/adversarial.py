@@ -49,16 +49,53 @@ class LoopSettings:
         return dataclasses.asdict(self)
 
 
-#: Called after each iteration's planning with (iteration, results, the cost planned with); returns
-#: metrics to record (it may plan held-out queries with the same cost).
-Evaluation = Callable[[int, list[advplan.PlanResult], advplan.Cost], dict[str, Any]]
+#: Called after each iteration's planning with (iteration, results, plan), where plan(queries) plans
+#: other queries (held-out ones) with the iteration's cost; returns metrics to record.
+Evaluation = Callable[[int, list[advplan.PlanResult], Callable[[Sequence[Query]], list[advplan.PlanResult]]], dict[str, Any]]
+
+
+def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, network: advplan.DiscriminatorNetwork | None,
+              weight: float, phi: str) -> advplan.Cost:
+    """Path length, plus weight · φ(D(r(prefix))) once there is a discriminator."""
+    length = advplan.JointPathLength(world.robot.dof)
+    if network is None:
+        return length
+    return advplan.WeightedSumCost([(1.0, length), (weight, advplan.DiscriminatorCost(encoder, network, phi))])
+
+
+def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
+                weights: bytes | None, weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
+                base_seed: int, indices: list[int], starts: list[np.ndarray], goals: list[np.ndarray]) -> list[advplan.PlanResult]:
+    """Plans some queries in a Ray worker, rebuilding the scene and the cost there (the C++ objects do
+    not travel). Query i gets derive_seed(base_seed, i), as in plan_many, so results match local runs."""
+    import tempfile
+
+    world = world_factory()
+    encoder = advplan.MotionEncoder(world.robot, key_links, samples)
+    network = None
+    if weights is not None:
+        with tempfile.NamedTemporaryFile(suffix=".safetensors") as handle:
+            handle.write(weights)
+            handle.flush()
+            network = advplan.DiscriminatorNetwork.load(handle.name)
+    cost = make_cost(world, encoder, network, weight, phi)
+    results = []
+    for index, start, goal_set in zip(indices, starts, goals):
+        settings = advplan.RrtStarSettings(**planner)
+        settings.seed = advplan.derive_seed(base_seed, index)
+        problem = advplan.PlanningProblem(world, start, goal_set, goal_tolerance=goal_tolerance, cost=cost)
+        results.append(advplan.RrtStar(settings).solve(problem))
+    return results
 
 
 class AdversarialLoop:
     def __init__(self, world: advplan.CollisionWorld, encoder: advplan.MotionEncoder,
                  demonstrations: Sequence[np.ndarray], queries: Sequence[Query], settings: LoopSettings,
                  run: str | Path, evaluate: Evaluation | None = None, *, key_point_demonstrations: bool = False,
-                 progress: bool = True) -> None:
+                 progress: bool = True, ray_address: str | None = None,
+                 world_factory: Callable[[], advplan.CollisionWorld] | None = None) -> None:
+        """ray_address: plan on a Ray cluster ("local": the Ray instance this process has initialised,
+        or a new local one); the workers rebuild the world with `world_factory` (picklable)."""
         if not queries:
             raise ValueError("AdversarialLoop: no queries")
         if not demonstrations:
@@ -71,22 +108,41 @@ class AdversarialLoop:
         self.run_dir = Path(run)
         self.evaluate = evaluate
         self.progress = progress
+        if ray_address is not None and world_factory is None:
+            raise ValueError("planning on Ray needs a world_factory: the workers rebuild the scene")
+        self.ray_address, self.world_factory = ray_address, world_factory
 
     # ---- planning ----
-    def cost(self, network: advplan.DiscriminatorNetwork | None) -> advplan.Cost:
-        """Path length, plus weight · φ(D(r(prefix))) once there is a discriminator."""
-        length = advplan.JointPathLength(self.world.robot.dof)
-        if network is None:
-            return length
-        adversarial = advplan.DiscriminatorCost(self.encoder, network, self.settings.phi)
-        return advplan.WeightedSumCost([(1.0, length), (self.settings.discriminator_weight, adversarial)])
-
-    def plan(self, queries: Sequence[Query], cost: advplan.Cost, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
+    def plan(self, queries: Sequence[Query], weights: Path | None, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
+        """Plans `queries` with path length, plus the discriminator in `weights` if given."""
+        base_seed = advplan.derive_seed(self.settings.seed + salt, iteration)
+        if self.ray_address is not None:
+            return self._plan_on_ray(queries, weights, base_seed)
+        network = advplan.DiscriminatorNetwork.load(str(weights)) if weights is not None else None
+        cost = make_cost(self.world, self.encoder, network, self.settings.discriminator_weight, self.settings.phi)
         problems = [advplan.PlanningProblem(self.world, q.start, q.goals, goal_tolerance=self.settings.goal_tolerance,
                                             cost=cost) for q in queries]
         settings = advplan.RrtStarSettings(**self.settings.planner)
-        settings.seed = advplan.derive_seed(self.settings.seed + salt, iteration)
+        settings.seed = base_seed
         return advplan.plan_many(problems, settings, threads=self.settings.threads)
+
+    def _plan_on_ray(self, queries: Sequence[Query], weights: Path | None, base_seed: int) -> list[advplan.PlanResult]:
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(address=None if self.ray_address == "local" else self.ray_address, include_dashboard=False,
+                     log_to_driver=False)
+        remote = ray.remote(num_cpus=1)(_plan_chunk)
+        chunks = max(1, min(len(queries), int(ray.available_resources().get("CPU", 1)) * 2))
+        blob = weights.read_bytes() if weights is not None else None
+        futures = []
+        for part in np.array_split(np.arange(len(queries)), chunks):
+            indices = [int(i) for i in part]
+            futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples, blob,
+                                         self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
+                                         self.settings.goal_tolerance, base_seed, indices,
+                                         [queries[i].start for i in indices], [queries[i].goals for i in indices]))
+        return [result for chunk in ray.get(futures) for result in chunk]
 
     def _fake(self, iterations: list[int]) -> np.ndarray:
         paths = [p for i in iterations for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
@@ -117,7 +173,7 @@ class AdversarialLoop:
         for iteration in bar:
             record: dict[str, Any] = {"iteration": iteration}
             with IterationFolder(self.run_dir, iteration) as folder:
-                network = None
+                weights = None
                 if iteration > 0:
                     start = time.perf_counter()
                     fake = self._fake(list(range(iteration)))
@@ -125,19 +181,18 @@ class AdversarialLoop:
                     model, history = D.train_discriminator(self.real, fake, training)
                     weights = D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
                                                      phi=self.settings.phi)
-                    network = advplan.DiscriminatorNetwork.load(str(weights))
                     record.update(train_seconds=time.perf_counter() - start, real_samples=len(self.real),
                                   fake_samples=len(fake), **{k: v for k, v in history[-1].items() if k.startswith("val_")})
                 start = time.perf_counter()
-                cost = self.cost(network)
-                results = self.plan(self.queries, cost, iteration)
+                results = self.plan(self.queries, weights, iteration)
                 record["plan_seconds"] = time.perf_counter() - start
                 record["solved"] = float(np.mean([r.status == advplan.PlanStatus.exact for r in results]))
                 lengths = [float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum()) for r in results if len(r.path) >= 2]
                 record["mean_path_length"] = float(np.mean(lengths)) if lengths else float("nan")
                 save_paths(folder / "paths.npz", [r.path for r in results])
                 if self.evaluate is not None:
-                    record.update(self.evaluate(iteration, results, cost))
+                    record.update(self.evaluate(iteration, results,
+                                                lambda queries, w=weights, i=iteration: self.plan(queries, w, i, salt=1)))
                 write_json(folder / "metrics.json", record)
             metrics.append(record)
             write_json(self.run_dir / "results.json", {"settings": recorded["settings"], "iterations": metrics})

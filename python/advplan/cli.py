@@ -19,6 +19,8 @@ def main(argv: list[str] | None = None) -> int:
     sphere.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 3)")
     sphere.add_argument("--quick", action="store_true", help="a few queries and small budgets (tests, CI)")
     sphere.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
+    sphere.add_argument("--ray", metavar="ADDRESS", default=None,
+                        help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
     args = parser.parse_args(argv)
     if args.command == "sphere":
         return _sphere(args)
@@ -37,7 +39,7 @@ def _sphere(args: argparse.Namespace) -> int:
     settings = SphereSettings.quick() if args.quick else SphereSettings()
     if args.iterations is not None:
         settings.loop.iterations = args.iterations
-    summary = SphereExperiment(settings, args.out).run(resume=args.resume)
+    summary = SphereExperiment(settings, args.out).run(resume=args.resume, ray_address=args.ray)
     from pathlib import Path
 
     print((Path(args.out) / "results.md").read_text())

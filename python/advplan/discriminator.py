@@ -143,7 +143,7 @@ def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSe
     # Each class carries half the total weight, whatever their sizes.
     w = torch.cat([torch.full((len(real),), len(x) / (2 * len(real))), torch.full((len(fake),), len(x) / (2 * len(fake)))])
     order = rng.permutation(len(x))
-    n_val = int(round(settings.validation_fraction * len(x)))
+    n_val = round(settings.validation_fraction * len(x))
     val, train = torch.from_numpy(order[:n_val]), torch.from_numpy(order[n_val:])
     model = Discriminator(a)
     optimiser = torch.optim.Adam(model.parameters(), lr=settings.learning_rate)
@@ -210,7 +210,7 @@ def load_discriminator(path: str | Path) -> tuple[Discriminator, dict[str, str]]
     try:
         with safe_open(str(path), framework="pt") as handle:
             metadata = handle.metadata() or {}
-            tensors = {name: handle.get_tensor(name) for name in handle.keys()}
+            tensors = {name: handle.get_tensor(name) for name in handle.keys()}  # noqa: SIM118 (not a dict)
     except Exception as error:  # safetensors raises its own types for malformed files
         raise ValueError(f"{path}: not a readable safetensors file: {error}") from error
     if metadata.get("format") != FORMAT:

@@ -205,7 +205,7 @@ def test_planner_learns_to_bulge_like_the_demonstrations(tmp_path: Path) -> None
     problem = advplan.PlanningProblem(world, start, goal)
     naive_settings = advplan.RrtStarSettings(max_iterations=400, range=0.3, resolution=0.02)
     naive = advplan.plan_many([problem] * 30, naive_settings, threads=2)
-    bend = lambda path: np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, len(path)), path[:, 1]).max()  # noqa: E731
+    bend = lambda path: np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, len(path)), path[:, 1]).max()
     naive_bend = np.median([bend(r.path) for r in naive])
     assert naive_bend < 0.7
 

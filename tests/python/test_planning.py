@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -32,7 +34,7 @@ def check_path(world: advplan.CollisionWorld, problem: advplan.PlanningProblem, 
     assert result.status == advplan.PlanStatus.exact
     np.testing.assert_array_equal(path[0], problem.start)
     assert np.linalg.norm(path[-1] - problem.goals[result.goal_index]) <= problem.goal_tolerance
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in pairwise(path):
         assert world.is_motion_valid(a, b, resolution)
 
 
@@ -107,7 +109,7 @@ def test_weighted_and_cartesian_costs(arm: advplan.RobotModel) -> None:
 
 
 def test_plan_many_is_independent_of_threads(maze) -> None:
-    world, start, goal = maze
+    world, _, _ = maze
     rng = np.random.default_rng(0)
     problems = []
     while len(problems) < 6:

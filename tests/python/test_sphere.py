@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 TIMING = ("seconds", "wall_time", "plan_s", "train_s", "_s")
@@ -63,3 +64,23 @@ def test_resume_after_kill_equals_an_uninterrupted_run(quick_run: Path, tmp_path
     resumed = json.loads((out / "results.json").read_text())["iterations"]
     uninterrupted = json.loads((quick_run / "results.json").read_text())["iterations"]
     assert without_timings(resumed) == without_timings(uninterrupted)
+
+
+def test_ray_gives_the_same_results_as_local_threads(quick_run: Path, tmp_path: Path) -> None:
+    import ray
+
+    from advplan.experiments.sphere import SphereExperiment, SphereSettings
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        SphereExperiment(SphereSettings.quick(), tmp_path / "ray").run(progress=False, ray_address="local")
+    finally:
+        ray.shutdown()
+    on_ray = json.loads((tmp_path / "ray" / "results.json").read_text())["iterations"]
+    local = json.loads((quick_run / "results.json").read_text())["iterations"]
+    assert without_timings(on_ray) == without_timings(local)
+    from advplan.runs import load_paths
+
+    for iteration in ("iteration_000", "iteration_001"):
+        for a, b in zip(load_paths(tmp_path / "ray" / iteration / "paths.npz"), load_paths(quick_run / iteration / "paths.npz")):
+            np.testing.assert_array_equal(a, b)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +50,7 @@ class SphereSettings:
     seed: int = 0
 
     @classmethod
-    def quick(cls) -> "SphereSettings":
+    def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0,
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
@@ -58,12 +59,17 @@ class SphereSettings:
                    loop=loop)
 
 
+def free_world() -> advplan.CollisionWorld:
+    """The arm without the sphere: what the loop plans in (also rebuilt by Ray workers)."""
+    return advplan.CollisionWorld(advplan.human_arm())
+
+
 class SphereExperiment:
     def __init__(self, settings: SphereSettings, run: str | Path) -> None:
         self.settings = settings
         self.run_dir = Path(run)
         self.arm = advplan.human_arm()
-        self.free = advplan.CollisionWorld(self.arm)
+        self.free = free_world()
         self.with_sphere = advplan.CollisionWorld(self.arm)
         self.with_sphere.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius), np.array(settings.sphere_centre))
         # Success is judged against the sphere alone (limits and self-collision hold by planning).
@@ -104,9 +110,9 @@ class SphereExperiment:
         path = result.path
         if result.status != advplan.PlanStatus.exact or len(path) < 2:
             return False
-        return all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution) for a, b in zip(path[:-1], path[1:]))
+        return all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution) for a, b in pairwise(path))
 
-    def run(self, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+    def run(self, resume: bool = False, progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
         s = self.settings
         wall = time.perf_counter()
         stages: dict[str, float] = {}
@@ -126,16 +132,15 @@ class SphereExperiment:
         stages["demonstrations_s"] = time.perf_counter() - t
 
         encoder = advplan.MotionEncoder(self.arm)
-        loop: AdversarialLoop
 
-        def evaluate(iteration: int, results: list[advplan.PlanResult], cost: advplan.Cost) -> dict[str, Any]:
-            held = loop.plan(heldout, cost, iteration, salt=1)
+        def evaluate(iteration: int, results: list[advplan.PlanResult], plan) -> dict[str, Any]:
+            held = plan(heldout)
             return {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
                     "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
                     "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
 
         loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
-                               progress=progress)
+                               progress=progress, ray_address=ray_address, world_factory=free_world)
         iterations = loop.run(resume=resume)
         summary = {
             "settings": dataclasses.asdict(s), "version": advplan.__version__,
@@ -182,7 +187,7 @@ class SphereExperiment:
                 if len(path) < 2:
                     continue
                 hit = not all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution)
-                              for a, b in zip(path[:-1], path[1:]))
+                              for a, b in pairwise(path))
                 middle = path[len(path) // 2] if len(path) > 2 else (path[0] + path[1]) / 2
                 points = self.arm.link_positions(middle, keys)
                 axis.plot(points[:, 0], points[:, 1], "-", color="tab:red" if hit else "tab:blue", alpha=0.35, lw=1)
