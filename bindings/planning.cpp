@@ -251,13 +251,14 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
           py::arg("problem"));
   m.def(
       "plan_many",
-      [](const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings, int threads) {
+      [](const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings, int threads,
+         std::uint64_t first_index) {
         py::gil_scoped_release release;
-        return plan_many(problems, settings, threads);
+        return plan_many(problems, settings, threads, first_index);
       },
-      py::arg("problems"), py::arg("settings"), py::arg("threads") = 2,
-      "Plans every problem on `threads` threads; query i is seeded from (settings.seed, i), so results do not depend on "
-      "the thread count.");
+      py::arg("problems"), py::arg("settings"), py::arg("threads") = 2, py::arg("first_index") = 0,
+      "Plans every problem on `threads` threads; query i is seeded with derive_seed(settings.seed, first_index + i), so "
+      "results depend neither on the thread count nor on how a list of queries is split into calls.");
   m.def("derive_seed", &derive_seed, py::arg("base_seed"), py::arg("index"));
   m.def(
       "ompl_rrtstar",

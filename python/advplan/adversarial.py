@@ -124,7 +124,17 @@ class AdversarialLoop:
                                             cost=cost) for q in queries]
         settings = advplan.RrtStarSettings(**self.settings.planner)
         settings.seed = base_seed
-        return advplan.plan_many(problems, settings, threads=self.settings.threads)
+        # In slices, for a progress bar; first_index keeps every query's seed what one call would give.
+        from tqdm.auto import tqdm
+
+        results: list[advplan.PlanResult] = []
+        step = max(1, 4 * self.settings.threads)
+        with tqdm(total=len(problems), desc="planning", unit="query", disable=not self.progress, leave=False) as bar:
+            for first in range(0, len(problems), step):
+                results += advplan.plan_many(problems[first:first + step], settings, threads=self.settings.threads,
+                                             first_index=first)
+                bar.update(len(problems[first:first + step]))
+        return results
 
     def _plan_on_ray(self, queries: Sequence[Query], weights: Path | None, base_seed: int) -> list[advplan.PlanResult]:
         import ray
@@ -177,7 +187,8 @@ class AdversarialLoop:
                 if iteration > 0:
                     start = time.perf_counter()
                     fake = self._fake(list(range(iteration)))
-                    training = dataclasses.replace(self.settings.training, seed=self.settings.training.seed + iteration)
+                    training = dataclasses.replace(self.settings.training, seed=self.settings.training.seed + iteration,
+                                                   progress=self.progress)
                     model, history = D.train_discriminator(self.real, fake, training)
                     weights = D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
                                                      phi=self.settings.phi)

@@ -17,7 +17,7 @@ std::uint64_t derive_seed(std::uint64_t base_seed, std::uint64_t index) {
 }
 
 std::vector<PlanResult> plan_many(const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings,
-                                  int threads) {
+                                  int threads, std::uint64_t first_index) {
   if (threads < 1) throw std::invalid_argument("plan_many: threads must be at least 1, got " + std::to_string(threads));
   std::vector<PlanResult> results(problems.size());
   std::atomic<std::size_t> next{0};
@@ -26,7 +26,7 @@ std::vector<PlanResult> plan_many(const std::vector<PlanningProblem>& problems, 
   auto work = [&] {
     for (std::size_t i = next++; i < problems.size(); i = next++) {
       RrtStarSettings query_settings = settings;
-      query_settings.seed = derive_seed(settings.seed, i);
+      query_settings.seed = derive_seed(settings.seed, first_index + i);
       try {
         results[i] = RrtStar(query_settings).solve(problems[i]);
       } catch (const std::invalid_argument& error) {

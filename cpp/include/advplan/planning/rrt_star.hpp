@@ -94,10 +94,10 @@ class RrtStar {
   RrtStarSettings settings_;
 };
 
-/// Plans every query on `threads` threads; query i uses seed derive_seed(settings.seed, i), so the
-/// results do not depend on the thread count.
+/// Plans every query on `threads` threads; query i uses seed derive_seed(settings.seed, first_index + i),
+/// so the results depend neither on the thread count nor on how a list of queries is cut into calls.
 std::vector<PlanResult> plan_many(const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings,
-                                  int threads);
+                                  int threads, std::uint64_t first_index = 0);
 std::uint64_t derive_seed(std::uint64_t base_seed, std::uint64_t index);
 
 }  // namespace advplan
