@@ -223,6 +223,7 @@ def plot_success(summary: dict[str, Any], out: Path) -> None:
     axis.plot(its, [r["success_rate"] for r in summary["iterations"]], "o-", label="advplan, training queries")
     axis.plot(its, [r["heldout_success_rate"] for r in summary["iterations"]], "s--", label="advplan, held-out")
     axis.plot(range(len(PAPER_SUCCESS)), PAPER_SUCCESS, "k^:", label="Virga et al., Table I")
+    axis.set_xticks(range(max(len(its), len(PAPER_SUCCESS))))
     axis.set_xlabel("iteration (0 = naive)")
     axis.set_ylabel("success rate (sphere avoided)")
     axis.set_ylim(0, 1.05)
