@@ -1,0 +1,346 @@
+"""Readers for the CMU motion capture database: ASF/AMC (the original) and BVH (the cgspeed
+conversion), with forward kinematics to joint positions in metres.
+
+Both formats are in CMU length units: 1 unit = (1 / 0.45) inch = 0.056444 m (CMU FAQ; ASF
+`:units length 0.45`). Y is up. Bad files raise MocapError naming the file and the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+INCH = 0.0254
+
+
+class MocapError(ValueError):
+    """A motion capture file that cannot be read; the message names the file and the line."""
+
+
+def _fail(path: Path, line: int, message: str) -> MocapError:
+    return MocapError(f"{path}:{line}: {message}")
+
+
+def _euler(angles_deg: np.ndarray, order: str) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) = R_order[0] · R_order[1] · R_order[2] for angles (N, 3) in degrees."""
+    angles = np.radians(angles_deg)
+    out = np.broadcast_to(np.eye(3), (len(angles), 3, 3)).copy()
+    for k, axis in enumerate(order):
+        c, s = np.cos(angles[:, k]), np.sin(angles[:, k])
+        r = np.zeros((len(angles), 3, 3))
+        i = "XYZ".index(axis)
+        j, l = (i + 1) % 3, (i + 2) % 3
+        r[:, i, i] = 1
+        r[:, j, j], r[:, j, l], r[:, l, j], r[:, l, l] = c, -s, s, c
+        out = out @ r
+    return out
+
+
+# ---------------------------------------------------------------- BVH
+@dataclass
+class BvhMotion:
+    path: Path
+    joints: list[str]
+    parents: list[int]            #: -1 for the root
+    offsets: np.ndarray           #: (J, 3), CMU units
+    channels: list[list[str]]     #: per joint, e.g. ["Zrotation", "Yrotation", "Xrotation"]
+    frames: np.ndarray            #: (N, C) channel values, degrees and CMU units
+    frame_time: float             #: seconds
+    unit_m: float = (1 / 0.45) * INCH
+
+    def positions(self, joints: list[str] | None = None, *, skip_tpose: bool = True) -> np.ndarray:
+        """Joint positions (N, len(joints), 3) in metres, world frame (Y up). The cgspeed files
+        start with an added T-pose frame, skipped by default."""
+        frames = self.frames[1:] if skip_tpose else self.frames
+        n = len(frames)
+        rotation = [None] * len(self.joints)
+        position = [None] * len(self.joints)
+        column = 0
+        for j, names in enumerate(self.channels):
+            values = frames[:, column:column + len(names)]
+            column += len(names)
+            translation = np.zeros((n, 3))
+            rot_axes, rot_values = "", []
+            for name, value in zip(names, values.T):
+                if name.endswith("position"):
+                    translation[:, "XYZ".index(name[0])] = value
+                else:
+                    rot_axes += name[0]
+                    rot_values.append(value)
+            local = _euler(np.stack(rot_values, axis=1), rot_axes) if rot_axes else np.broadcast_to(np.eye(3), (n, 3, 3))
+            p = self.parents[j]
+            if p < 0:
+                position[j] = translation + self.offsets[j]
+                rotation[j] = local
+            else:
+                position[j] = position[p] + np.einsum("nij,j->ni", rotation[p], self.offsets[j]) + translation
+                rotation[j] = rotation[p] @ local
+        wanted = joints or self.joints
+        missing = [name for name in wanted if name not in self.joints]
+        if missing:
+            raise KeyError(f"{self.path}: no joints {missing}")
+        return np.stack([position[self.joints.index(name)] for name in wanted], axis=1) * self.unit_m
+
+
+def read_bvh(path: str | Path) -> BvhMotion:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise FileNotFoundError(f"cannot read BVH file {path}: {error}") from error
+    lines = text.splitlines()
+    joints: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[list[str]] = []
+    stack: list[int] = []
+    pending = -1  # the joint whose { is expected next; -2 for an End Site
+    end_site_depth = 0
+    i = 0
+    if not lines or lines[0].strip() != "HIERARCHY":
+        raise _fail(path, 1, "expected 'HIERARCHY'")
+    for i in range(1, len(lines)):
+        words = lines[i].split()
+        if not words:
+            continue
+        key = words[0]
+        if key in ("ROOT", "JOINT"):
+            if len(words) != 2:
+                raise _fail(path, i + 1, f"{key} needs one name")
+            if key == "ROOT" and joints:
+                raise _fail(path, i + 1, "a second ROOT")
+            joints.append(words[1])
+            parents.append(stack[-1] if stack else -1)
+            offsets.append([0.0, 0.0, 0.0])
+            channels.append([])
+            pending = len(joints) - 1
+        elif key == "End":
+            pending = -2
+        elif key == "{":
+            if pending == -2:
+                end_site_depth += 1
+            elif pending >= 0:
+                stack.append(pending)
+            else:
+                raise _fail(path, i + 1, "'{' without a joint")
+            pending = -1
+        elif key == "}":
+            if end_site_depth:
+                end_site_depth -= 1
+            elif stack:
+                stack.pop()
+            else:
+                raise _fail(path, i + 1, "unbalanced '}'")
+        elif key == "OFFSET":
+            try:
+                values = [float(v) for v in words[1:]]
+            except ValueError as error:
+                raise _fail(path, i + 1, f"OFFSET: {error}") from error
+            if len(values) != 3 or not np.all(np.isfinite(values)):
+                raise _fail(path, i + 1, f"OFFSET needs 3 finite numbers, got {words[1:]}")
+            if not end_site_depth:
+                offsets[stack[-1]] = values
+        elif key == "CHANNELS":
+            valid = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"}
+            try:
+                count = int(words[1])
+            except (IndexError, ValueError) as error:
+                raise _fail(path, i + 1, "CHANNELS needs a count") from error
+            names = words[2:]
+            if len(names) != count or not set(names) <= valid:
+                raise _fail(path, i + 1, f"CHANNELS: expected {count} of {sorted(valid)}, got {names}")
+            channels[stack[-1]] = names
+        elif key == "MOTION":
+            break
+        else:
+            raise _fail(path, i + 1, f"unexpected {key!r} in the hierarchy")
+    else:
+        raise _fail(path, len(lines), "no MOTION section (truncated?)")
+    if stack or end_site_depth:
+        raise _fail(path, i + 1, "the hierarchy's braces do not close")
+    try:
+        n_frames = int(lines[i + 1].split(":")[1])
+        frame_time = float(lines[i + 2].split(":")[1])
+    except (IndexError, ValueError) as error:
+        raise _fail(path, i + 2, "expected 'Frames: N' and 'Frame Time: T' after MOTION") from error
+    width = sum(len(c) for c in channels)
+    body = lines[i + 3:]
+    rows = [line for line in body if line.strip()]
+    if len(rows) != n_frames:
+        raise _fail(path, i + 2, f"'Frames: {n_frames}' but the file holds {len(rows)} frame lines (truncated?)")
+    try:
+        frames = np.array([np.array(row.split(), dtype=float) for row in rows], dtype=object)
+    except ValueError as error:
+        bad = next(k for k, row in enumerate(rows) if not _floats(row))
+        raise _fail(path, i + 4 + bad, f"not a number: {error}") from error
+    for k, row in enumerate(frames):
+        if len(row) != width:
+            raise _fail(path, i + 4 + k, f"frame has {len(row)} values, the hierarchy has {width} channels")
+    frames = np.vstack(frames.tolist()) if n_frames else np.zeros((0, width))
+    if not np.isfinite(frames).all():
+        k = int(np.argwhere(~np.isfinite(frames))[0, 0])
+        raise _fail(path, i + 4 + k, "NaN or infinity in a frame")
+    return BvhMotion(path, joints, parents, np.array(offsets), channels, frames, frame_time)
+
+
+def _floats(row: str) -> bool:
+    try:
+        [float(v) for v in row.split()]
+        return True
+    except ValueError:
+        return False
+
+
+# ---------------------------------------------------------------- ASF / AMC
+@dataclass
+class AsfBone:
+    name: str
+    direction: np.ndarray          #: unit vector, world frame, rest pose
+    length: float                  #: CMU units
+    axis: np.ndarray               #: degrees
+    axis_order: str
+    dof: list[str] = field(default_factory=list)
+
+
+@dataclass
+class AsfSkeleton:
+    path: Path
+    bones: dict[str, AsfBone]
+    children: dict[str, list[str]]
+    length_unit: float             #: ASF `:units length`
+    root_order: list[str]
+
+    @property
+    def unit_m(self) -> float:
+        return (1.0 / self.length_unit) * INCH
+
+
+def read_asf(path: str | Path) -> AsfSkeleton:
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as error:
+        raise FileNotFoundError(f"cannot read ASF file {path}: {error}") from error
+    bones: dict[str, AsfBone] = {}
+    children: dict[str, list[str]] = {}
+    length_unit, root_order, section, bone = 1.0, ["TX", "TY", "TZ", "RX", "RY", "RZ"], "", None
+    for number, raw in enumerate(lines, start=1):
+        words = raw.split("#")[0].split()
+        if not words:
+            continue
+        if words[0].startswith(":"):
+            section = words[0]
+            continue
+        try:
+            if section == ":units" and words[0] == "length":
+                length_unit = float(words[1])
+            elif section == ":root" and words[0] == "order":
+                root_order = words[1:]
+            elif section == ":bonedata":
+                if words[0] == "begin":
+                    bone = {"dof": []}
+                elif words[0] == "end":
+                    b = AsfBone(bone["name"], np.array(bone["direction"]), bone["length"], np.array(bone["axis"]),
+                                bone["axis_order"], bone["dof"])
+                    bones[b.name] = b
+                    bone = None
+                elif bone is not None and words[0] == "name":
+                    bone["name"] = words[1]
+                elif bone is not None and words[0] == "direction":
+                    bone["direction"] = [float(v) for v in words[1:4]]
+                elif bone is not None and words[0] == "length":
+                    bone["length"] = float(words[1])
+                elif bone is not None and words[0] == "axis":
+                    bone["axis"], bone["axis_order"] = [float(v) for v in words[1:4]], words[4]
+                elif bone is not None and words[0] == "dof":
+                    bone["dof"] = [w.lower() for w in words[1:]]
+            elif section == ":hierarchy" and words[0] not in ("begin", "end"):
+                children[words[0]] = words[1:]
+        except (IndexError, ValueError, KeyError) as error:
+            raise _fail(path, number, f"malformed {section} entry: {raw.strip()!r} ({error})") from error
+    for parent, kids in children.items():
+        for name in [parent, *kids]:
+            if name != "root" and name not in bones:
+                raise _fail(path, len(lines), f"the hierarchy names an unknown bone {name!r}")
+    return AsfSkeleton(path, bones, children, length_unit, [w.upper() for w in root_order])
+
+
+@dataclass
+class AmcMotion:
+    path: Path
+    frames: dict[str, np.ndarray]   #: bone → (N, len(dof)) values; root → (N, 6)
+
+
+def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as error:
+        raise FileNotFoundError(f"cannot read AMC file {path}: {error}") from error
+    values: dict[str, list[list[float]]] = {}
+    frame_count = 0
+    for number, raw in enumerate(lines, start=1):
+        words = raw.split()
+        if not words or words[0].startswith(("#", ":")):
+            continue
+        if len(words) == 1 and words[0].isdigit():
+            frame_count += 1
+            continue
+        name = words[0]
+        expected = 6 if name == "root" else len(skeleton.bones[name].dof) if name in skeleton.bones else None
+        if expected is None:
+            raise _fail(path, number, f"unknown bone {name!r} (not in {skeleton.path.name})")
+        try:
+            numbers = [float(v) for v in words[1:]]
+        except ValueError as error:
+            raise _fail(path, number, f"bone {name!r}: {error}") from error
+        if len(numbers) != expected:
+            raise _fail(path, number, f"bone {name!r} has {len(numbers)} values, its dof needs {expected}")
+        if not np.all(np.isfinite(numbers)):
+            raise _fail(path, number, f"bone {name!r}: NaN or infinity")
+        values.setdefault(name, []).append(numbers)
+    for name, rows in values.items():
+        if len(rows) != frame_count:
+            raise _fail(path, len(lines), f"bone {name!r} appears in {len(rows)} of {frame_count} frames (truncated?)")
+    return AmcMotion(path, {name: np.array(rows) for name, rows in values.items()})
+
+
+def amc_positions(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) -> np.ndarray:
+    """Start positions of `bones` (N, len(bones), 3) in metres; "<bone>:end" gives the bone's end.
+    Per bone: C from `axis`, M from the frame's dof values (missing ones 0), R = R_parent · C · M · C⁻¹,
+    end = start + length · R · direction."""
+    root = motion.frames["root"]
+    n = len(root)
+    order = skeleton.root_order
+    translation = np.stack([root[:, order.index(a)] for a in ("TX", "TY", "TZ")], axis=1)
+    root_rotation = _euler(np.stack([root[:, order.index(a)] for a in ("RZ", "RY", "RX")], axis=1), "ZYX")
+    start: dict[str, np.ndarray] = {"root": translation}
+    end: dict[str, np.ndarray] = {"root": translation}
+    rotation: dict[str, np.ndarray] = {"root": root_rotation}
+
+    def visit(parent: str) -> None:
+        for name in skeleton.children.get(parent, []):
+            bone = skeleton.bones[name]
+            c = _euler(bone.axis[None][:, ::-1], bone.axis_order[::-1])[0]  # Rz · Ry · Rx for "XYZ"
+            dof = motion.frames.get(name)
+            angles = np.zeros((n, 3))
+            if dof is not None:
+                for k, d in enumerate(bone.dof):
+                    angles[:, "xyz".index(d[1])] = dof[:, k]
+            m = _euler(angles[:, ::-1], "ZYX")
+            rotation[name] = rotation[parent] @ c @ m @ c.T
+            start[name] = end[parent]
+            end[name] = start[name] + bone.length * np.einsum("nij,j->ni", rotation[name], bone.direction)
+            visit(name)
+
+    visit("root")
+    out = []
+    for name in bones:
+        bone, _, which = name.partition(":")
+        table = end if which == "end" else start
+        if bone not in table:
+            raise KeyError(f"{skeleton.path}: no bone {bone!r}")
+        out.append(table[bone])
+    return np.stack(out, axis=1) * skeleton.unit_m
