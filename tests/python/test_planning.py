@@ -139,6 +139,8 @@ def test_bad_input_gives_status_or_clear_error(maze) -> None:
     assert result.status == advplan.PlanStatus.invalid_goal and result.path.shape == (0, 2)
     partly = planner.solve(advplan.PlanningProblem(world, start, np.array([inside, goal])))
     assert partly.stats.valid_goals == 1
+    there = planner.solve(advplan.PlanningProblem(world, start, start))  # already at the goal
+    assert there.status == advplan.PlanStatus.exact and there.cost == 0.0 and there.path.shape == (1, 2)
     with pytest.raises(ValueError, match=r"start: expected shape \(2,\), got \(3,\)"):
         advplan.PlanningProblem(world, np.zeros(3), goal)
     with pytest.raises(ValueError, match=r"goals: expected shape \(N, 2\), got \(0, 3\)"):

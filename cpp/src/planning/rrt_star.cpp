@@ -298,6 +298,14 @@ PlanResult Solver::run() {
   tree_.add(p_.start.data(), feature_new.data(), -1, root_cost);
   goal_of_node_.push_back(-1);
   nn_.add(0);
+  for (Eigen::Index g = 0; g < goals_.rows(); ++g) {  // a start already in the goal set is a solution
+    if ((goals_.row(g).transpose() - p_.start).norm() <= p_.goal_tolerance) {
+      goal_of_node_[0] = goal_rows_[static_cast<std::size_t>(g)];
+      goal_nodes_.push_back(0);
+      update_best(0.0);
+      break;
+    }
+  }
 
   Eigen::VectorXd q_rand(dof_), q_new(dof_);
   std::vector<double> candidate_cost, rewire_cost;
