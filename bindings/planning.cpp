@@ -159,7 +159,7 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("time_s", &PlanStats::time_s)
       .def_readonly("time_nearest_s", &PlanStats::time_nearest_s)
       .def_readonly("time_collision_s", &PlanStats::time_collision_s)
-      .def_readonly("time_cost_s", &PlanStats::time_cost_s, "Scoring prefixes and edges (the network, for a DiscriminatorCost).")
+      .def_readonly("time_cost_s", &PlanStats::time_cost_s, "Scoring prefixes (the network, for a DiscriminatorCost); additive edge costs are not timed.")
       .def_readonly("time_features_s", &PlanStats::time_features_s, "Per-node features (key-point forward kinematics).")
       .def(py::pickle(  // results travel between processes (Ray workers)
           [](const PlanStats& s) {

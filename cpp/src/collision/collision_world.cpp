@@ -256,9 +256,7 @@ bool CollisionWorld::is_valid(const Eigen::Ref<const Eigen::VectorXd>& q) const 
 
 bool CollisionWorld::is_valid(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const {
   robot_->check_configuration(q);
-  if (!robot_->within_limits(q)) return false;
-  impl_->pose_robot(*robot_, q, ws);
-  return !impl_->posed_robot_collides(settings_, ws);
+  return is_valid_unchecked(q, ws);
 }
 
 void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {

@@ -104,6 +104,13 @@ Eigen::Isometry3d RobotModel::link_pose(const Eigen::Ref<const Eigen::VectorXd>&
   return ws.T_model_link[link];
 }
 
+void RobotModel::link_origins_unchecked(const double* q, const std::vector<int>& links, double* out) const {
+  thread_local FkWorkspace ws;
+  if (ws.T_model_link.size() != links_.size()) ws = make_workspace();
+  forward_kinematics_unchecked(Eigen::Map<const Eigen::VectorXd>(q, dof()), ws);
+  for (std::size_t k = 0; k < links.size(); ++k) Eigen::Map<Eigen::Vector3d>(out + 3 * k) = ws.T_model_link[links[k]].translation();
+}
+
 Eigen::Matrix<double, 6, Eigen::Dynamic> RobotModel::jacobian(const Eigen::Ref<const Eigen::VectorXd>& q, int link,
                                                               const Eigen::Vector3d& point_in_link) const {
   if (link < 0 || link >= num_links()) throw std::invalid_argument("link index " + std::to_string(link) + " out of range");

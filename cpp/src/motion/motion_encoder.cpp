@@ -18,12 +18,7 @@ MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std:
   for (const auto& link : key_links) key_links_.push_back(robot_->link_index(link));
 }
 
-void MotionEncoder::key_points_of(const double* q, double* out) const {
-  thread_local FkWorkspace ws;
-  if (ws.T_model_link.size() != static_cast<std::size_t>(robot_->num_links())) ws = robot_->make_workspace();
-  robot_->forward_kinematics_unchecked(Eigen::Map<const Eigen::VectorXd>(q, robot_->dof()), ws);
-  for (std::size_t k = 0; k < key_links_.size(); ++k) Eigen::Map<Eigen::Vector3d>(out + 3 * k) = ws.T_model_link[key_links_[k]].translation();
-}
+void MotionEncoder::key_points_of(const double* q, double* out) const { robot_->link_origins_unchecked(q, key_links_, out); }
 
 RowMatrixXd MotionEncoder::key_points(const Eigen::Ref<const RowMatrixXd>& path) const {
   if (!robot_) throw std::invalid_argument("MotionEncoder: this encoder takes key points, not joint-space paths (no robot)");

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -179,6 +180,25 @@ using Block = Eigen::Array<float, kBlock, 1>;
 
 }  // namespace
 
+template <int P>
+void DiscriminatorNetwork::interior_positions(const Conv& conv, const float* x, float* y, int l) {
+  // P consecutive output positions whose taps all lie inside the input share each weight load;
+  // (tap, channel) rows are contiguous in the channel-last input as in the weights.
+  const float* xs = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
+  const std::size_t step = static_cast<std::size_t>(conv.stride) * conv.in_channels;
+  float* ys = y + static_cast<std::size_t>(l) * conv.out_channels;
+  const int taps = conv.kernel * conv.in_channels;
+  for (int o = 0; o < conv.out_channels; o += kBlock) {
+    std::array<Block, P> acc;
+    acc.fill(Eigen::Map<const Block>(conv.bias.data() + o));
+    for (int r = 0; r < taps; ++r) {
+      const Eigen::Map<const Block> w(conv.weight.data() + static_cast<std::size_t>(r) * conv.out_channels + o);
+      for (int p = 0; p < P; ++p) acc[p] += xs[r + p * step] * w;
+    }
+    for (int p = 0; p < P; ++p) Eigen::Map<Block>(ys + p * conv.out_channels + o) = acc[p].max(0.0f);
+  }
+}
+
 void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits) const {
   if (batch <= 0) return;
   thread_local std::vector<float> activation_a, activation_b;
@@ -227,44 +247,13 @@ void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits
           general(l);
           continue;
         }
-        if (l + 3 <= inner_last) {  // four positions share each weight load
-          const float* xs = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
-          const std::size_t step = static_cast<std::size_t>(conv.stride) * conv.in_channels;
-          float* ys = y_sample + static_cast<std::size_t>(l) * conv.out_channels;
-          for (int o = 0; o < conv.out_channels; o += kBlock) {
-            Block acc0 = Eigen::Map<const Block>(conv.bias.data() + o), acc1 = acc0, acc2 = acc0, acc3 = acc0;
-            const int taps = conv.kernel * conv.in_channels;
-            for (int r = 0; r < taps; ++r) {
-              const Eigen::Map<const Block> w(weight + static_cast<std::size_t>(r) * conv.out_channels + o);
-              acc0 += xs[r] * w;
-              acc1 += xs[r + step] * w;
-              acc2 += xs[r + 2 * step] * w;
-              acc3 += xs[r + 3 * step] * w;
-            }
-            Eigen::Map<Block>(ys + o) = acc0.max(0.0f);
-            Eigen::Map<Block>(ys + conv.out_channels + o) = acc1.max(0.0f);
-            Eigen::Map<Block>(ys + 2 * conv.out_channels + o) = acc2.max(0.0f);
-            Eigen::Map<Block>(ys + 3 * conv.out_channels + o) = acc3.max(0.0f);
-          }
+        if (l + 3 <= inner_last) {
+          interior_positions<4>(conv, x, y_sample, l);
           l += 3;
-          continue;
+        } else {
+          interior_positions<2>(conv, x, y_sample, l);
+          ++l;
         }
-        float* y0 = y_sample + static_cast<std::size_t>(l) * conv.out_channels;
-        float* y1 = y0 + conv.out_channels;
-        const float* x0 = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
-        const float* x1 = x0 + static_cast<std::size_t>(conv.stride) * conv.in_channels;
-        for (int o = 0; o < conv.out_channels; o += kBlock) {
-          Block acc0 = Eigen::Map<const Block>(conv.bias.data() + o), acc1 = acc0;
-          const int taps = conv.kernel * conv.in_channels;  // (tap, channel) rows are contiguous in x too
-          for (int r = 0; r < taps; ++r) {
-            const Eigen::Map<const Block> w(weight + static_cast<std::size_t>(r) * conv.out_channels + o);
-            acc0 += x0[r] * w;
-            acc1 += x1[r] * w;
-          }
-          Eigen::Map<Block>(y0 + o) = acc0.max(0.0f);
-          Eigen::Map<Block>(y1 + o) = acc1.max(0.0f);
-        }
-        ++l;
       }
     }
     in = out->data();

@@ -54,13 +54,7 @@ CartesianPathLength::CartesianPathLength(std::shared_ptr<const RobotModel> robot
 }
 
 void CartesianPathLength::compute_features(const double* state, double* out) const {
-  // One workspace per thread, so features can be computed concurrently without allocating.
-  thread_local FkWorkspace ws;
-  if (ws.T_model_link.size() != static_cast<std::size_t>(robot_->num_links())) ws = robot_->make_workspace();
-  robot_->forward_kinematics_unchecked(Eigen::Map<const Eigen::VectorXd>(state, robot_->dof()), ws);
-  for (std::size_t k = 0; k < links_.size(); ++k) {
-    Eigen::Map<Eigen::Vector3d>(out + 3 * k) = ws.T_model_link[links_[k]].translation();
-  }
+  robot_->link_origins_unchecked(state, links_, out);
 }
 
 double CartesianPathLength::edge_cost(const double*, const double* feature_a, const double*, const double* feature_b) const {

@@ -136,6 +136,8 @@ class Solver {
   /// Recomputes the stale costs among `nodes`, in one batch.
   void refresh_costs(const std::vector<int>& nodes);
   void update_best(double elapsed);
+  /// result_.path ← the tree path root → node.
+  void store_path(int node);
   void neighbours_of(const double* state);
 
   const RrtStarSettings& s_;
@@ -236,13 +238,19 @@ void Solver::update_best(double elapsed) {
   }
   if (best < 0) return;
   best_cost_ = tree_.cost[best];
-  tree_.path_to(best, scratch_path_);
-  result_.path.resize(static_cast<Eigen::Index>(scratch_path_.size()), dof_);
-  for (std::size_t i = 0; i < scratch_path_.size(); ++i) result_.path.row(static_cast<Eigen::Index>(i)) = tree_.q(scratch_path_[i]).transpose();
+  store_path(best);
   result_.cost = best_cost_;
   result_.goal_index = goal_of_node_[best];
   result_.status = PlanStatus::Exact;
   result_.cost_history.push_back({result_.stats.iterations, elapsed, best_cost_});
+}
+
+void Solver::store_path(int node) {
+  tree_.path_to(node, scratch_path_);
+  result_.path.resize(static_cast<Eigen::Index>(scratch_path_.size()), dof_);
+  for (std::size_t i = 0; i < scratch_path_.size(); ++i) {
+    result_.path.row(static_cast<Eigen::Index>(i)) = tree_.q(scratch_path_[i]).transpose();
+  }
 }
 
 void Solver::neighbours_of(const double* state) {
@@ -396,10 +404,8 @@ PlanResult Solver::run() {
       rewire_cost.resize(rewire_nodes.size());
       if (additive_) {
         for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
-          rewire_cost[i] = tree_.cost[node] + cost_->edge_cost(q_new.data(), feature_new.data(), tree_.state(rewire_nodes[i]),
-                                                               tree_.feature(rewire_nodes[i]));
+          rewire_cost[i] = tree_.cost[node] + edge(node, tree_.state(rewire_nodes[i]), tree_.feature(rewire_nodes[i]));
         }
-        stats.cost_evaluations += static_cast<long long>(rewire_nodes.size());
       } else if (!rewire_nodes.empty()) {
         refresh_costs(rewire_nodes);
         batch_.clear();
@@ -443,9 +449,7 @@ PlanResult Solver::run() {
       }
     }
     if (!additive_) refresh_costs({best});
-    tree_.path_to(best, scratch_path_);
-    result_.path.resize(static_cast<Eigen::Index>(scratch_path_.size()), dof_);
-    for (std::size_t i = 0; i < scratch_path_.size(); ++i) result_.path.row(static_cast<Eigen::Index>(i)) = tree_.q(scratch_path_[i]).transpose();
+    store_path(best);
     result_.cost = tree_.cost[best];
     result_.status = PlanStatus::Approximate;
   }

@@ -111,6 +111,9 @@ class RobotModel {
   /// As forward_kinematics, without checking q: for inner loops whose input is known good.
   void forward_kinematics_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, FkWorkspace& ws) const;
   Eigen::Isometry3d link_pose(const Eigen::Ref<const Eigen::VectorXd>& q, int link) const;
+  /// Origins of `links` for configuration q (dof doubles, not checked) into out (3 per link),
+  /// through a per-thread workspace: for planners' per-node features, no allocation once warm.
+  void link_origins_unchecked(const double* q, const std::vector<int>& links, double* out) const;
 
   /// Geometric Jacobian (6 × dof) of a point fixed in `link` (given in that link's frame), in
   /// the model frame: rows 0–2 the point's linear velocity, rows 3–5 the link's angular velocity.

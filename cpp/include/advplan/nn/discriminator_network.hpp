@@ -36,6 +36,11 @@ class DiscriminatorNetwork {
     MatrixRf weight;          ///< (kernel · in_channels) × out_channels, rows ordered (tap, channel)
     Eigen::RowVectorXf bias;  ///< out_channels
   };
+  /// Output positions l … l + P − 1 of a layer whose channels are whole blocks of 16 and whose
+  /// taps all lie inside the input.
+  template <int P>
+  static void interior_positions(const Conv& conv, const float* x, float* y, int l);
+
   std::vector<Conv> convs_;
   Eigen::VectorXf fc_weight_;  ///< channel-last order (position, channel)
   float fc_bias_ = 0.0f;

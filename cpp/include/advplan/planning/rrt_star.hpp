@@ -54,7 +54,7 @@ struct PlanStats {
   double time_s = 0;
   double time_nearest_s = 0;
   double time_collision_s = 0;
-  double time_cost_s = 0;      ///< scoring prefixes and edges (Cost::evaluate, edge_cost)
+  double time_cost_s = 0;      ///< scoring prefixes (Cost::evaluate); additive edge costs are not timed
   double time_features_s = 0;  ///< per-node features (Cost::compute_features, e.g. key-point FK)
 };
 
