@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import datetime as _dt
-import json
 import os
 import platform
-import tempfile
 from pathlib import Path
 from typing import Any
+
+from advplan.runs import write_json
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -30,8 +30,5 @@ def write(name: str, rows: list[dict[str, Any]], summary: dict[str, Any]) -> Pat
     payload = {"benchmark": name, "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                "machine": machine(), "rows": rows, "summary": summary}
     target = RESULTS / f"{name}.json"
-    with tempfile.NamedTemporaryFile("w", dir=RESULTS, delete=False, suffix=".tmp") as handle:
-        json.dump(payload, handle, indent=2)
-        handle.write("\n")
-    os.replace(handle.name, target)
+    write_json(target, payload)
     return target

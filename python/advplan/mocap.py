@@ -166,31 +166,23 @@ def read_bvh(path: str | Path) -> BvhMotion:
     except (IndexError, ValueError) as error:
         raise _fail(path, i + 2, "expected 'Frames: N' and 'Frame Time: T' after MOTION") from error
     width = sum(len(c) for c in channels)
-    body = lines[i + 3:]
-    rows = [line for line in body if line.strip()]
+    rows = [(number, line) for number, line in enumerate(lines[i + 3:], start=i + 4) if line.strip()]
     if len(rows) != n_frames:
         raise _fail(path, i + 2, f"'Frames: {n_frames}' but the file holds {len(rows)} frame lines (truncated?)")
-    try:
-        frames = np.array([np.array(row.split(), dtype=float) for row in rows], dtype=object)
-    except ValueError as error:
-        bad = next(k for k, row in enumerate(rows) if not _floats(row))
-        raise _fail(path, i + 4 + bad, f"not a number: {error}") from error
-    for k, row in enumerate(frames):
-        if len(row) != width:
-            raise _fail(path, i + 4 + k, f"frame has {len(row)} values, the hierarchy has {width} channels")
-    frames = np.vstack(frames.tolist()) if n_frames else np.zeros((0, width))
+    parsed = []
+    for number, line in rows:
+        try:
+            values = np.array(line.split(), dtype=float)
+        except ValueError as error:
+            raise _fail(path, number, f"not a number: {error}") from error
+        if len(values) != width:
+            raise _fail(path, number, f"frame has {len(values)} values, the hierarchy has {width} channels")
+        parsed.append(values)
+    frames = np.array(parsed) if parsed else np.zeros((0, width))
     if not np.isfinite(frames).all():
         k = int(np.argwhere(~np.isfinite(frames))[0, 0])
-        raise _fail(path, i + 4 + k, "NaN or infinity in a frame")
+        raise _fail(path, rows[k][0], "NaN or infinity in a frame")
     return BvhMotion(path, joints, parents, np.array(offsets), channels, frames, frame_time)
-
-
-def _floats(row: str) -> bool:
-    try:
-        [float(v) for v in row.split()]
-        return True
-    except ValueError:
-        return False
 
 
 # ---------------------------------------------------------------- ASF / AMC

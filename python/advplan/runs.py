@@ -14,15 +14,12 @@ import numpy as np
 
 
 def write_json(path: Path, payload: Any) -> None:
-    """Writes JSON via a temporary file and a rename: readers see the old file or the new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as handle:
-        json.dump(payload, handle, indent=2, default=_jsonable)
-        handle.write("\n")
-    os.replace(handle.name, path)
+    """Writes JSON atomically (see write_text)."""
+    write_text(path, json.dumps(payload, indent=2, default=_jsonable) + "\n")
 
 
 def write_text(path: Path, text: str) -> None:
+    """Writes via a temporary file and a rename: readers see the old file or the new one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as handle:
         handle.write(text)

@@ -157,25 +157,22 @@ def test_bad_weight_files_give_clear_errors(tmp_path: Path, encoder) -> None:
     header_size = struct.unpack("<Q", raw[:8])[0]
     header = json.loads(raw[8:8 + header_size])
     data = raw[8 + header_size:]
-    wrong_shape = json.loads(json.dumps(header))
-    wrong_shape["conv2.weight"]["shape"] = [16, 8, 10]
-    write_safetensors(tmp_path / "shape.safetensors", wrong_shape, data)
-    with pytest.raises(advplan.Error, match=r"tensor 'conv2.weight' has shape \[16, 8, 10\], expected \[16, 16, 5\]"):
-        advplan.DiscriminatorNetwork.load(str(tmp_path / "shape.safetensors"))
-    wrong_dtype = json.loads(json.dumps(header))
-    wrong_dtype["fc.bias"]["dtype"] = "F16"
-    write_safetensors(tmp_path / "dtype.safetensors", wrong_dtype, data)
-    with pytest.raises(advplan.Error, match="tensor 'fc.bias' has dtype F16, expected F32"):
-        advplan.DiscriminatorNetwork.load(str(tmp_path / "dtype.safetensors"))
-    missing = {k: v for k, v in header.items() if k != "conv3.bias"}
-    write_safetensors(tmp_path / "missing.safetensors", missing, data)
-    with pytest.raises(advplan.Error, match="tensor 'conv3.bias' is missing"):
-        advplan.DiscriminatorNetwork.load(str(tmp_path / "missing.safetensors"))
-    foreign = json.loads(json.dumps(header))
-    foreign["__metadata__"]["format"] = "something else"
-    write_safetensors(tmp_path / "foreign.safetensors", foreign, data)
-    with pytest.raises(advplan.Error, match="not an advplan discriminator"):
-        advplan.DiscriminatorNetwork.load(str(tmp_path / "foreign.safetensors"))
+    def tampered(name: str, edit) -> Path:
+        changed = json.loads(json.dumps(header))
+        edit(changed)
+        write_safetensors(tmp_path / name, changed, data)
+        return tmp_path / name
+
+    cases = [
+        ("shape.safetensors", lambda h: h["conv2.weight"].update(shape=[16, 8, 10]),
+         r"tensor 'conv2.weight' has shape \[16, 8, 10\], expected \[16, 16, 5\]"),
+        ("dtype.safetensors", lambda h: h["fc.bias"].update(dtype="F16"), "tensor 'fc.bias' has dtype F16, expected F32"),
+        ("missing.safetensors", lambda h: h.pop("conv3.bias"), "tensor 'conv3.bias' is missing"),
+        ("foreign.safetensors", lambda h: h["__metadata__"].update(format="something else"), "not an advplan discriminator"),
+    ]
+    for name, edit, pattern in cases:
+        with pytest.raises(advplan.Error, match=pattern):
+            advplan.DiscriminatorNetwork.load(str(tampered(name, edit)))
     with pytest.raises(ValueError, match="not an advplan discriminator"):
         D.load_discriminator(tmp_path / "foreign.safetensors")
 

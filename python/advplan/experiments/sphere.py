@@ -106,11 +106,12 @@ class SphereExperiment:
         return [Query(s, g) for s in starts for g in sets if len(g)]
 
     # ---- judging ----
-    def succeeded(self, result: advplan.PlanResult) -> bool:
-        path = result.path
-        if result.status != advplan.PlanStatus.exact or len(path) < 2:
-            return False
+    def avoids_sphere(self, path: np.ndarray) -> bool:
+        """The whole arm, checked every check_resolution along the path, never meets the sphere."""
         return all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution) for a, b in pairwise(path))
+
+    def succeeded(self, result: advplan.PlanResult) -> bool:
+        return result.status == advplan.PlanStatus.exact and len(result.path) >= 2 and self.avoids_sphere(result.path)
 
     def run(self, resume: bool = False, progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
         s = self.settings
@@ -186,8 +187,7 @@ class SphereExperiment:
             for path in load_paths(self.run_dir / f"iteration_{iteration:03d}" / "paths.npz"):
                 if len(path) < 2:
                     continue
-                hit = not all(self.sphere_only.is_motion_valid(a, b, self.settings.check_resolution)
-                              for a, b in pairwise(path))
+                hit = not self.avoids_sphere(path)
                 middle = path[len(path) // 2] if len(path) > 2 else (path[0] + path[1]) / 2
                 points = self.arm.link_positions(middle, keys)
                 axis.plot(points[:, 0], points[:, 1], "-", color="tab:red" if hit else "tab:blue", alpha=0.35, lw=1)
