@@ -65,11 +65,13 @@ def complete_iterations(run: Path) -> list[int]:
 
 
 def save_paths(path: Path, paths: list[np.ndarray]) -> None:
-    """Paths of differing lengths in one npz: concatenated states and their offsets."""
+    """Paths of differing lengths in one npz (concatenated states and their lengths), atomically."""
     lengths = np.array([len(p) for p in paths], dtype=np.int64)
     states = np.concatenate([np.asarray(p, dtype=float) for p in paths]) if paths else np.zeros((0, 0))
-    with open(path, "wb") as handle:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as handle:
         np.savez_compressed(handle, states=states, lengths=lengths)
+    os.replace(handle.name, path)
 
 
 def load_paths(path: Path) -> list[np.ndarray]:

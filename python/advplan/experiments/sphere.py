@@ -22,7 +22,7 @@ import numpy as np
 import advplan
 from advplan import discriminator as D
 from advplan.adversarial import AdversarialLoop, LoopSettings, Query
-from advplan.runs import write_json, write_text
+from advplan.runs import complete_iterations, load_paths, save_paths, write_json, write_text
 
 #: Virga et al., Table I: success rate at iterations 0 (naive), 1, 2, 3.
 PAPER_SUCCESS = [0.1270, 0.2216, 0.2593, 0.3625]
@@ -124,12 +124,19 @@ class SphereExperiment:
         stages["scene_s"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        planner = advplan.RrtStarSettings(**s.loop.planner)
-        planner.seed = advplan.derive_seed(s.seed, 999)
-        demos = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals,
-                                                           goal_tolerance=s.loop.goal_tolerance) for q in train_queries],
-                                  planner, threads=s.loop.threads)
-        demonstrations = [r.path for r in demos if r.status == advplan.PlanStatus.exact]
+        if not resume and complete_iterations(self.run_dir):  # before writing anything into a finished run
+            raise FileExistsError(f"{self.run_dir} already holds iterations; resume, or choose another folder")
+        demonstrations_file = self.run_dir / "demonstrations.npz"
+        if resume and demonstrations_file.is_file():  # planned before the interruption
+            demonstrations = load_paths(demonstrations_file)
+        else:
+            planner = advplan.RrtStarSettings(**s.loop.planner)
+            planner.seed = advplan.derive_seed(s.seed, 999)
+            demos = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals,
+                                                               goal_tolerance=s.loop.goal_tolerance)
+                                       for q in train_queries], planner, threads=s.loop.threads)
+            demonstrations = [r.path for r in demos if r.status == advplan.PlanStatus.exact]
+            save_paths(demonstrations_file, demonstrations)
         stages["demonstrations_s"] = time.perf_counter() - t
 
         encoder = advplan.MotionEncoder(self.arm)
@@ -163,8 +170,6 @@ class SphereExperiment:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         from matplotlib.patches import Circle
-
-        from advplan.runs import complete_iterations, load_paths
 
         done = complete_iterations(self.run_dir)
         panels = [(0, "naive (iteration 0)"), (done[-1], f"learned (iteration {done[-1]})")] if done else []
