@@ -38,6 +38,14 @@ py::array_t<double> prefix_encodings(const MotionEncoder& encoder, const RowMatr
   return out;
 }
 
+MotionEncoder::Normalisation parse(const std::string& name) {
+  try {
+    return MotionEncoder::parse_normalisation(name);
+  } catch (const std::invalid_argument& error) {
+    throw py::value_error(std::string("MotionEncoder: ") + error.what());
+  }
+}
+
 }  // namespace
 
 void bind_motion(py::module_& m) {
@@ -48,14 +56,22 @@ in its own arc length (one rule for demonstrations and planner paths; blind to s
 re-normalised → (samples, 3 (m − 1)). Fewer than two states is an error; a motion whose directions
 never change gives `samples` copies of its first state; a zero-length segment gets the zero vector.
 )doc")
-      .def(py::init([](std::shared_ptr<RobotModel> robot, const std::vector<std::string>& key_links, int samples) {
-             return std::make_shared<MotionEncoder>(std::move(robot), key_links, samples);
+      .def(py::init([](std::shared_ptr<RobotModel> robot, const std::vector<std::string>& key_links, int samples,
+                       const std::string& normalisation) {
+             return std::make_shared<MotionEncoder>(std::move(robot), key_links, samples, parse(normalisation));
            }),
            py::arg("robot"), py::arg("key_links") = std::vector<std::string>{"shoulder", "elbow", "hand"},
-           py::arg("samples") = 30, "An encoder for a robot's joint-space paths; key points are the key links' origins.")
+           py::arg("samples") = 30, py::arg("normalisation") = "none",
+           "An encoder for a robot's joint-space paths; key points are the key links' origins. normalisation:\n"
+           "'none', or 'mean_direction' (each motion rotated about its base so that its mean hand direction lies on +Z).")
       .def_static(
-          "for_key_points", [](int num_key_points, int samples) { return std::make_shared<MotionEncoder>(num_key_points, samples); },
-          py::arg("num_key_points") = 3, py::arg("samples") = 30, "An encoder for key-point paths given directly (motion capture).")
+          "for_key_points",
+          [](int num_key_points, int samples, const std::string& normalisation) {
+            return std::make_shared<MotionEncoder>(num_key_points, samples, parse(normalisation));
+          },
+          py::arg("num_key_points") = 3, py::arg("samples") = 30, py::arg("normalisation") = "none",
+          "An encoder for key-point paths given directly (motion capture).")
+      .def_property_readonly("normalisation", [](const MotionEncoder& e) { return std::string(MotionEncoder::normalisation_name(e.normalisation())); })
       .def_property_readonly("samples", &MotionEncoder::samples)
       .def_property_readonly("width", &MotionEncoder::width, "Values per resampled state: 3 (m − 1).")
       .def_property_readonly("num_key_points", &MotionEncoder::num_key_points)

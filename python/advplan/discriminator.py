@@ -179,15 +179,16 @@ def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSe
 
 
 def export_discriminator(model: Discriminator, path: str | Path, *, key_links: Sequence[str], phi: str = "neg_log",
-                         resampling: str = "direction_arc_length") -> Path:
+                         resampling: str = "direction_arc_length", normalisation: str = "none") -> Path:
     """Writes the weights and what the C++ side checks them against (architecture, samples, key
-    links, resampling rule, φ) as one safetensors file, atomically."""
+    links, resampling rule, normalisation, φ) as one safetensors file, atomically."""
     if phi not in PHIS:
         raise ValueError(f"phi must be one of {PHIS}, got {phi!r}")
     a = model.architecture
     metadata = {"format": FORMAT, "version": "1", "samples": str(a.samples), "width": str(a.width),
                 "channels": json.dumps(list(a.channels)), "kernel": str(a.kernel), "strides": json.dumps(list(a.strides)),
-                "key_links": json.dumps(list(key_links)), "resampling": resampling, "phi": phi,
+                "key_links": json.dumps(list(key_links)), "resampling": resampling,
+                "normalisation": normalisation, "phi": phi,
                 "multiply_adds": str(a.multiply_adds())}
     tensors = {name: t.detach().contiguous().to(torch.float32) for name, t in model.state_dict().items()}
     path = Path(path)

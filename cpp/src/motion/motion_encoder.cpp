@@ -1,22 +1,46 @@
 #include "advplan/motion/motion_encoder.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <stdexcept>
 
 namespace advplan {
 
-MotionEncoder::MotionEncoder(int num_key_points, int samples) : num_key_points_(num_key_points), samples_(samples) {
+MotionEncoder::MotionEncoder(int num_key_points, int samples, Normalisation normalisation)
+    : num_key_points_(num_key_points), samples_(samples), normalisation_(normalisation) {
   if (num_key_points < 2) throw std::invalid_argument("MotionEncoder: need at least 2 key points, got " + std::to_string(num_key_points));
   if (samples < 2) throw std::invalid_argument("MotionEncoder: need at least 2 samples, got " + std::to_string(samples));
 }
 
-MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples)
-    : MotionEncoder(static_cast<int>(key_links.size()), samples) {
+MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples,
+                             Normalisation normalisation)
+    : MotionEncoder(static_cast<int>(key_links.size()), samples, normalisation) {
   if (!robot) throw std::invalid_argument("MotionEncoder: robot is null");
   robot_ = std::move(robot);
   key_link_names_ = key_links;
   for (const auto& link : key_links) key_links_.push_back(robot_->link_index(link));
 }
+
+const char* MotionEncoder::normalisation_name(Normalisation normalisation) {
+  return normalisation == Normalisation::MeanDirection ? "mean_direction" : "none";
+}
+
+MotionEncoder::Normalisation MotionEncoder::parse_normalisation(const std::string& name) {
+  if (name == "none") return Normalisation::None;
+  if (name == "mean_direction") return Normalisation::MeanDirection;
+  throw std::invalid_argument("unknown normalisation '" + name + "' (expected 'none' or 'mean_direction')");
+}
+
+namespace {
+
+/// The smallest rotation taking the unit vector u to +Z (a half turn about X when u = −Z).
+Eigen::Matrix3d rotation_onto_z(const Eigen::Vector3d& u) {
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  if (u.dot(z) < -1.0 + 1e-12) return Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  return Eigen::Quaterniond::FromTwoVectors(u, z).toRotationMatrix();
+}
+
+}  // namespace
 
 void MotionEncoder::key_points_of(const double* q, double* out) const { robot_->link_origins_unchecked(q, key_links_, out); }
 
@@ -66,6 +90,8 @@ void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out) 
     }
   }
   const double total = arc[n - 1];
+  thread_local std::vector<double> resampled;
+  resampled.resize(static_cast<std::size_t>(samples_) * w);
   int segment = 0;
   for (int s = 0; s < samples_; ++s) {
     const double target = total > 0 ? total * s / (samples_ - 1) : 0.0;
@@ -78,7 +104,25 @@ void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out) 
       const Eigen::Map<const Eigen::Vector3d> b(directions.data() + (segment + 1) * w + 3 * k);
       const Eigen::Vector3d d = a + t * (b - a);
       const double norm = d.norm();
-      for (int c = 0; c < 3; ++c) out[s * w + 3 * k + c] = static_cast<Scalar>(norm > 1e-12 ? d[c] / norm : 0.0);
+      Eigen::Map<Eigen::Vector3d>(resampled.data() + s * w + 3 * k) = norm > 1e-12 ? Eigen::Vector3d(d / norm) : Eigen::Vector3d::Zero();
+    }
+  }
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  if (normalisation_ == Normalisation::MeanDirection) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int s = 0; s < samples_; ++s) {
+      Eigen::Vector3d hand = Eigen::Vector3d::Zero();
+      for (int k = 0; k + 1 < num_key_points_; ++k) hand += Eigen::Map<const Eigen::Vector3d>(resampled.data() + s * w + 3 * k);
+      const double norm = hand.norm();
+      if (norm > 1e-12) mean += hand / norm;
+    }
+    // No mean direction (e.g. a motion that cancels out exactly): leave it as it is.
+    if (mean.norm() > 1e-9) rotation = rotation_onto_z(mean.normalized());
+  }
+  for (int s = 0; s < samples_; ++s) {
+    for (int k = 0; k + 1 < num_key_points_; ++k) {
+      const Eigen::Vector3d d = rotation * Eigen::Map<const Eigen::Vector3d>(resampled.data() + s * w + 3 * k);
+      for (int c = 0; c < 3; ++c) out[s * w + 3 * k + c] = static_cast<Scalar>(d[c]);
     }
   }
 }

@@ -23,6 +23,13 @@ DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encode
                                 (rule == meta.end() ? "?" : rule->second) + "', the encoder uses '" +
                                 MotionEncoder::resampling_rule() + "'");
   }
+  // Files written before normalisation existed carry no entry: they were trained without one.
+  const auto normalisation = meta.find("normalisation");
+  const std::string trained_normalisation = normalisation == meta.end() ? "none" : normalisation->second;
+  if (trained_normalisation != MotionEncoder::normalisation_name(encoder_->normalisation())) {
+    throw std::invalid_argument("DiscriminatorCost: the network was trained with normalisation '" + trained_normalisation +
+                                "', the encoder uses '" + MotionEncoder::normalisation_name(encoder_->normalisation()) + "'");
+  }
   const auto links = meta.find("key_links");
   if (links != meta.end()) {
     std::vector<std::string> trained;

@@ -18,15 +18,24 @@ namespace advplan {
 /// directions nor the resampling see segment lengths, so bodies of other proportions making the
 /// same movement encode alike.
 ///
+/// Optionally (Normalisation::MeanDirection, the paper's preprocessing for motion capture) the
+/// encoded motion is rotated about its base so that its mean "hand direction" lies on +Z. The hand
+/// direction of a state is the normalised sum of its unit segment directions (blind to lengths like
+/// the rest of r), its mean is taken over the K resampled states, and the rotation is the smallest
+/// one taking it to +Z. Applied inside r, it treats demonstrations and every planner prefix alike.
+///
 /// Degenerate input is handled explicitly: fewer than two states is an error; a motion whose
 /// directions never change (zero arc length) gives K copies of its first state; a segment of zero
 /// length (coincident key points) gets the zero vector as its direction.
 class MotionEncoder {
  public:
+  enum class Normalisation { None, MeanDirection };
+
   /// For key-point sequences given directly (motion capture): m key points per state.
-  MotionEncoder(int num_key_points, int samples);
+  MotionEncoder(int num_key_points, int samples, Normalisation normalisation = Normalisation::None);
   /// For joint-space paths of a robot: key points are the origins of `key_links` (forward kinematics).
-  MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples);
+  MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples,
+                Normalisation normalisation = Normalisation::None);
 
   int samples() const { return samples_; }
   int num_key_points() const { return num_key_points_; }
@@ -35,6 +44,11 @@ class MotionEncoder {
   const std::vector<std::string>& key_links() const { return key_link_names_; }
   const std::shared_ptr<const RobotModel>& robot() const { return robot_; }
   static constexpr const char* resampling_rule() { return "direction_arc_length"; }
+  Normalisation normalisation() const { return normalisation_; }
+  /// "none" or "mean_direction": the name weight files record.
+  static const char* normalisation_name(Normalisation normalisation);
+  /// The inverse of normalisation_name; throws std::invalid_argument naming the valid ones.
+  static Normalisation parse_normalisation(const std::string& name);
 
   /// Key points of a joint-space path (n × dof) → n × 3m (model frame, metres). Needs a robot.
   RowMatrixXd key_points(const Eigen::Ref<const RowMatrixXd>& path) const;
@@ -54,6 +68,7 @@ class MotionEncoder {
   std::vector<int> key_links_;
   int num_key_points_;
   int samples_;
+  Normalisation normalisation_;
 };
 
 }  // namespace advplan
