@@ -11,12 +11,18 @@ DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen
                     cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
                     nbformat nbclient ipykernel "ray>=2.9"
 
-.PHONY: demo test test-cpp test-python bench setup system-deps clean
+MOCAP ?= ../shared/data/cmu-mocap
+
+.PHONY: demo human test test-cpp test-python bench setup system-deps clean
 
 # The main job: the invisible-sphere experiment, into runs/sphere (resumes an interrupted run;
 # delete runs/sphere to start over).
 demo: setup
 	$(VENV)/bin/advplan sphere --out runs/sphere --resume
+
+# The motion capture experiment, into runs/human (MOCAP= the CMU database folder; resumes).
+human: setup
+	$(VENV)/bin/advplan human --data $(MOCAP) --out runs/human --resume
 
 test: setup
 	$(PY) -m ruff check python tests benchmarks

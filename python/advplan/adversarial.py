@@ -21,7 +21,14 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
-from advplan.runs import IterationFolder, complete_iterations, load_paths, save_paths, write_json
+from advplan.runs import (
+    IterationFolder,
+    as_json,
+    complete_iterations,
+    load_paths,
+    save_paths,
+    write_json,
+)
 
 
 @dataclass
@@ -49,9 +56,11 @@ class LoopSettings:
         return dataclasses.asdict(self)
 
 
-#: Called after each iteration's planning with (iteration, results, plan), where plan(queries) plans
-#: other queries (held-out ones) with the iteration's cost; returns metrics to record.
-Evaluation = Callable[[int, list[advplan.PlanResult], Callable[[Sequence[Query]], list[advplan.PlanResult]]], dict[str, Any]]
+#: Called after each iteration's planning with (iteration, results, plan, folder), where plan(queries)
+#: plans other queries (held-out ones) with the iteration's cost and folder is the iteration's folder
+#: (being filled: what is written there lands with the iteration); returns metrics to record.
+Evaluation = Callable[[int, list[advplan.PlanResult], Callable[[Sequence[Query]], list[advplan.PlanResult]], Path],
+                      dict[str, Any]]
 
 
 def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, network: advplan.DiscriminatorNetwork | None,
@@ -64,14 +73,14 @@ def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, net
 
 
 def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
-                weights: bytes | None, weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
+                normalisation: str, weights: bytes | None, weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
                 base_seed: int, indices: list[int], starts: list[np.ndarray], goals: list[np.ndarray]) -> list[advplan.PlanResult]:
     """Plans some queries in a Ray worker, rebuilding the scene and the cost there (the C++ objects do
     not travel). Query i gets derive_seed(base_seed, i), as in plan_many, so results match local runs."""
     import tempfile
 
     world = world_factory()
-    encoder = advplan.MotionEncoder(world.robot, key_links, samples)
+    encoder = advplan.MotionEncoder(world.robot, key_links, samples, normalisation)
     network = None
     if weights is not None:
         with tempfile.NamedTemporaryFile(suffix=".safetensors") as handle:
@@ -93,9 +102,12 @@ class AdversarialLoop:
                  demonstrations: Sequence[np.ndarray], queries: Sequence[Query], settings: LoopSettings,
                  run: str | Path, evaluate: Evaluation | None = None, *, key_point_demonstrations: bool = False,
                  progress: bool = True, ray_address: str | None = None,
-                 world_factory: Callable[[], advplan.CollisionWorld] | None = None) -> None:
+                 world_factory: Callable[[], advplan.CollisionWorld] | None = None,
+                 experiment: dict[str, Any] | None = None) -> None:
         """ray_address: plan on a Ray cluster ("local": the Ray instance this process has initialised,
-        or a new local one); the workers rebuild the world with `world_factory` (picklable)."""
+        or a new local one); the workers rebuild the world with `world_factory` (picklable).
+        experiment: the settings of the experiment around the loop (JSON-able); recorded with the
+        loop's and, like them, required to be unchanged when a run resumes."""
         if not queries:
             raise ValueError("AdversarialLoop: no queries")
         if not demonstrations:
@@ -111,6 +123,7 @@ class AdversarialLoop:
         if ray_address is not None and world_factory is None:
             raise ValueError("planning on Ray needs a world_factory: the workers rebuild the scene")
         self.ray_address, self.world_factory = ray_address, world_factory
+        self.experiment = experiment or {}
 
     # ---- planning ----
     def plan(self, queries: Sequence[Query], weights: Path | None, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
@@ -148,7 +161,8 @@ class AdversarialLoop:
         futures = []
         for part in np.array_split(np.arange(len(queries)), chunks):
             indices = [int(i) for i in part]
-            futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples, blob,
+            futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples,
+                                         self.encoder.normalisation, blob,
                                          self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
                                          self.settings.goal_tolerance, base_seed, indices,
                                          [queries[i].start for i in indices], [queries[i].goals for i in indices]))
@@ -163,15 +177,16 @@ class AdversarialLoop:
         """Runs (or, with resume, continues) the loop; returns every iteration's metrics."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         settings_file = self.run_dir / "settings.json"
-        recorded = {"settings": self.settings.to_json(), "version": advplan.__version__,
+        recorded = {"settings": self.settings.to_json(), "experiment": self.experiment, "version": advplan.__version__,
                     "queries": len(self.queries), "real_samples": len(self.real)}
         done = complete_iterations(self.run_dir)
         if done and not resume:
             raise FileExistsError(f"{self.run_dir} already holds iterations {done}; resume, or choose another folder")
         if done:
             saved = json.loads(settings_file.read_text())
-            if saved["settings"] != json.loads(json.dumps(recorded["settings"])):
-                raise ValueError(f"{settings_file}: the run was started with other settings; resume with the same ones")
+            for part in ("settings", "experiment"):
+                if saved.get(part, {}) != as_json(recorded[part]):
+                    raise ValueError(f"{settings_file}: the run was started with other {part}; resume with the same ones")
         write_json(settings_file, recorded)
         metrics = [json.loads((self.run_dir / f"iteration_{i:03d}" / "metrics.json").read_text()) for i in done]
         if done != list(range(len(done))):
@@ -191,7 +206,7 @@ class AdversarialLoop:
                                                    progress=self.progress)
                     model, history = D.train_discriminator(self.real, fake, training)
                     weights = D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
-                                                     phi=self.settings.phi)
+                                                     phi=self.settings.phi, normalisation=self.encoder.normalisation)
                     record.update(train_seconds=time.perf_counter() - start, real_samples=len(self.real),
                                   fake_samples=len(fake), **{k: v for k, v in history[-1].items() if k.startswith("val_")})
                 start = time.perf_counter()
@@ -203,7 +218,8 @@ class AdversarialLoop:
                 save_paths(folder / "paths.npz", [r.path for r in results])
                 if self.evaluate is not None:
                     record.update(self.evaluate(iteration, results,
-                                                lambda queries, w=weights, i=iteration: self.plan(queries, w, i, salt=1)))
+                                                lambda queries, w=weights, i=iteration: self.plan(queries, w, i, salt=1),
+                                                folder))
                 write_json(folder / "metrics.json", record)
             metrics.append(record)
             write_json(self.run_dir / "results.json", {"settings": recorded["settings"], "iterations": metrics})

@@ -21,9 +21,19 @@ def main(argv: list[str] | None = None) -> int:
     sphere.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
     sphere.add_argument("--ray", metavar="ADDRESS", default=None,
                         help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
+    human = commands.add_parser("human", help="human-like arm motion from CMU motion capture (Virga et al., Section IV-B)")
+    human.add_argument("--data", required=True, help="the CMU database folder (SS_TT.bvh, or SS_TT.amc beside SS.asf)")
+    human.add_argument("--out", required=True, help="run folder (results.json, results.md, PNG, per-iteration data)")
+    human.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 10)")
+    human.add_argument("--quick", action="store_true", help="one subject, a few queries, small budgets (tests, CI)")
+    human.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
+    human.add_argument("--ray", metavar="ADDRESS", default=None,
+                       help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
     args = parser.parse_args(argv)
     if args.command == "sphere":
         return _sphere(args)
+    if args.command == "human":
+        return _human(args)
     if args.command == "demo":
         from advplan.demo import run
 
@@ -44,6 +54,20 @@ def _sphere(args: argparse.Namespace) -> int:
 
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, success.png ({summary['wall_time_s']:.1f} s)")
+    return 0
+
+
+def _human(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from advplan.experiments.human import HumanExperiment, HumanSettings
+
+    settings = HumanSettings.quick() if args.quick else HumanSettings()
+    if args.iterations is not None:
+        settings.loop.iterations = args.iterations
+    summary = HumanExperiment(settings, args.data, args.out).run(resume=args.resume, ray_address=args.ray)
+    print((Path(args.out) / "results.md").read_text())
+    print(f"wrote {args.out}/results.json, results.md, rmse.png, motions.png ({summary['wall_time_s']:.1f} s)")
     return 0
 
 

@@ -50,11 +50,15 @@ class BvhMotion:
     frame_time: float             #: seconds
     unit_m: float = (1 / 0.45) * INCH
 
-    def positions(self, joints: list[str] | None = None, *, skip_tpose: bool = True) -> np.ndarray:
-        """Joint positions (N, len(joints), 3) in metres, world frame (Y up). The cgspeed files
-        start with an added T-pose frame, skipped by default."""
+    def transforms(self, joints: list[str] | None = None, *, skip_tpose: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (N, J, 3) in metres and rotations (N, J, 3, 3) of `joints` (default all), world
+        frame (Y up). The cgspeed files start with an added T-pose frame, skipped by default."""
         frames = self.frames[1:] if skip_tpose else self.frames
         n = len(frames)
+        wanted = joints or self.joints
+        missing = [name for name in wanted if name not in self.joints]
+        if missing:
+            raise KeyError(f"{self.path}: no joints {missing}")
         rotation = [None] * len(self.joints)
         position = [None] * len(self.joints)
         column = 0
@@ -77,11 +81,13 @@ class BvhMotion:
             else:
                 position[j] = position[p] + np.einsum("nij,j->ni", rotation[p], self.offsets[j]) + translation
                 rotation[j] = rotation[p] @ local
-        wanted = joints or self.joints
-        missing = [name for name in wanted if name not in self.joints]
-        if missing:
-            raise KeyError(f"{self.path}: no joints {missing}")
-        return np.stack([position[self.joints.index(name)] for name in wanted], axis=1) * self.unit_m
+        index = [self.joints.index(name) for name in wanted]
+        return (np.stack([position[i] for i in index], axis=1) * self.unit_m,
+                np.stack([rotation[i] for i in index], axis=1))
+
+    def positions(self, joints: list[str] | None = None, *, skip_tpose: bool = True) -> np.ndarray:
+        """Joint positions (N, len(joints), 3) in metres, world frame (Y up); see transforms."""
+        return self.transforms(joints, skip_tpose=skip_tpose)[0]
 
 
 def read_bvh(path: str | Path) -> BvhMotion:
@@ -299,10 +305,10 @@ def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
     return AmcMotion(path, {name: np.array(rows) for name, rows in values.items()})
 
 
-def amc_positions(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) -> np.ndarray:
-    """Start positions of `bones` (N, len(bones), 3) in metres; "<bone>:end" gives the bone's end.
-    Per bone: C from `axis`, M from the frame's dof values (missing ones 0), R = R_parent · C · M · C⁻¹,
-    end = start + length · R · direction."""
+def amc_transforms(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Start positions (N, len(bones), 3) in metres and global rotations (N, len(bones), 3, 3) of
+    `bones`; "<bone>:end" gives the bone's end (and its rotation). Per bone: C from `axis`, M from the
+    frame's dof values (missing ones 0), R = R_parent · C · M · C⁻¹, end = start + length · R · direction."""
     root = motion.frames["root"]
     n = len(root)
     order = skeleton.root_order
@@ -328,11 +334,17 @@ def amc_positions(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) ->
             visit(name)
 
     visit("root")
-    out = []
+    positions, rotations = [], []
     for name in bones:
         bone, _, which = name.partition(":")
         table = end if which == "end" else start
         if bone not in table:
             raise KeyError(f"{skeleton.path}: no bone {bone!r}")
-        out.append(table[bone])
-    return np.stack(out, axis=1) * skeleton.unit_m
+        positions.append(table[bone])
+        rotations.append(rotation[bone])
+    return np.stack(positions, axis=1) * skeleton.unit_m, np.stack(rotations, axis=1)
+
+
+def amc_positions(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) -> np.ndarray:
+    """Start positions of `bones` (N, len(bones), 3) in metres; see amc_transforms."""
+    return amc_transforms(skeleton, motion, bones)[0]

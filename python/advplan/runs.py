@@ -26,6 +26,11 @@ def write_text(path: Path, text: str) -> None:
     os.replace(handle.name, path)
 
 
+def as_json(payload: Any) -> Any:
+    """payload as it reads back from a JSON file (tuples become lists, numpy scalars numbers)."""
+    return json.loads(json.dumps(payload, default=_jsonable))
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()

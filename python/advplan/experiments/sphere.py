@@ -141,14 +141,15 @@ class SphereExperiment:
 
         encoder = advplan.MotionEncoder(self.arm)
 
-        def evaluate(iteration: int, results: list[advplan.PlanResult], plan) -> dict[str, Any]:
+        def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             held = plan(heldout)
             return {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
                     "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
                     "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
 
         loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
-                               progress=progress, ray_address=ray_address, world_factory=free_world)
+                               progress=progress, ray_address=ray_address, world_factory=free_world,
+                               experiment=dataclasses.asdict(s))
         iterations = loop.run(resume=resume)
         summary = {
             "settings": dataclasses.asdict(s), "version": advplan.__version__,

@@ -1,0 +1,175 @@
+"""Arm motions from motion capture, the direction normalisation, retargeting and the quick human run."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import advplan
+from advplan import discriminator as D
+from advplan import human_motion as H
+from advplan import mocap
+from advplan.experiments import human as X
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def test_mean_direction_normalisation_puts_the_mean_hand_direction_on_z() -> None:
+    rng = np.random.default_rng(3)
+    plain = advplan.MotionEncoder.for_key_points(3, 30)
+    normal = advplan.MotionEncoder.for_key_points(3, 30, "mean_direction")
+    assert (plain.normalisation, normal.normalisation) == ("none", "mean_direction")
+    motion = np.cumsum(rng.normal(0, 0.05, size=(12, 3, 3)), axis=0)
+    m = normal.encode_key_points(motion).reshape(30, 2, 3)
+    hand = m.sum(axis=1)
+    mean = (hand / np.linalg.norm(hand, axis=1, keepdims=True)).mean(axis=0)
+    np.testing.assert_allclose(mean / np.linalg.norm(mean), [0, 0, 1], atol=1e-9)
+    # The same motion turned any way about its base encodes alike up to a turn about +Z: the z
+    # components and the lengths in the xy plane do not change.
+    turned = normal.encode_key_points(motion @ random_rotation(rng).T).reshape(30, 2, 3)
+    np.testing.assert_allclose(turned[..., 2], m[..., 2], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(turned[..., :2], axis=-1), np.linalg.norm(m[..., :2], axis=-1), atol=1e-9)
+    # Without normalisation it is a plain rotation of the encoding.
+    r = random_rotation(rng)
+    np.testing.assert_allclose(plain.encode_key_points(motion @ r.T).reshape(30, 2, 3),
+                               plain.encode_key_points(motion).reshape(30, 2, 3) @ r.T, atol=1e-9)
+    with pytest.raises(ValueError, match="unknown normalisation 'sideways'"):
+        advplan.MotionEncoder.for_key_points(3, 30, "sideways")
+
+
+def test_a_network_trained_with_another_normalisation_is_refused(arm, tmp_path: Path) -> None:
+    model = D.Discriminator(D.Architecture())
+    path = D.export_discriminator(model, tmp_path / "d.safetensors", key_links=X.KEY_LINKS, normalisation="mean_direction")
+    network = advplan.DiscriminatorNetwork.load(str(path))
+    advplan.DiscriminatorCost(advplan.MotionEncoder(arm, X.KEY_LINKS, 30, "mean_direction"), network)
+    with pytest.raises(ValueError, match="trained with normalisation 'mean_direction', the encoder uses 'none'"):
+        advplan.DiscriminatorCost(advplan.MotionEncoder(arm, X.KEY_LINKS, 30), network)
+
+
+def test_arms_from_amc_and_bvh_of_the_same_trial_agree(shared_data: Path) -> None:
+    """Body frame, shoulder at the origin, left mirrored: the BVH (wrist rebuilt from the lost rwrist
+    bone) and the original AMC give the same arms."""
+    root = shared_data / "cmu-mocap"
+    skeleton = mocap.read_asf(root / "asf-amc" / "09" / "09.asf")
+    from_amc = H.amc_arms(skeleton, mocap.read_amc(root / "asf-amc" / "09" / "09_12.amc", skeleton))
+    from_bvh = H.bvh_arms(mocap.read_bvh(root / "bvh" / "09" / "09_12.bvh"))
+    for side in ("right", "left"):
+        np.testing.assert_allclose(from_bvh[side], from_amc[side], atol=1e-5)
+        assert np.all(from_amc[side][:, 0] == 0)  # the shoulder is the base
+    # Walking: the arms hang down (z < 0) and, mirrored, both are right arms (wrist at y ≤ ~0).
+    for side in ("right", "left"):
+        assert np.median(from_amc[side][:, 2, 2]) < -0.4
+        assert np.median(from_amc[side][:, 1, 1]) < 0.05
+
+
+def test_the_t_pose_is_the_arm_at_zero(shared_data: Path) -> None:
+    """Frame 0 of a cgspeed BVH is a T-pose: in the body frame the right arm and the mirrored left
+    arm point along −y, as the human arm's zero configuration does."""
+    motion = mocap.read_bvh(shared_data / "cmu-mocap" / "bvh" / "09" / "09_12.bvh")
+    motion.frames = motion.frames[:2].copy()  # the T-pose and one frame (bvh_arms skips the first)
+    motion.frames[1] = motion.frames[0]
+    for side, points in H.bvh_arms(motion).items():
+        direction = points[0, 2] / np.linalg.norm(points[0, 2])
+        assert direction @ [0, -1, 0] > 0.99, side
+
+
+def straight_arm(wrist: np.ndarray) -> np.ndarray:
+    """Key points with the shoulder at 0, the elbow halfway to `wrist` (N, 3)."""
+    return np.stack([np.zeros_like(wrist), wrist / 2, wrist], axis=1)
+
+
+def test_velocity_splits() -> None:
+    rate = 120.0
+    settings = H.MotionSettings(speed_threshold=0.5, min_duration_s=0.3, max_duration_s=1.5, min_travel_m=0.1)
+    still = np.tile([0.5, 0.0, 0.0], (120, 1))
+    # 0.6 s at 1 m/s along y between two rests, then a 0.1 s twitch (too short).
+    move = still[0] + np.linspace(0, 0.6, 72)[:, None] * [0, 1, 0]
+    twitch = move[-1] + np.linspace(0, 0.1, 12)[:, None] * [0, 0, 1]
+    wrist = np.concatenate([still, move, np.tile(move[-1], (120, 1)), twitch, np.tile(twitch[-1], (120, 1))])
+    motions = H.split_by_speed(straight_arm(wrist), rate, settings)
+    assert len(motions) == 1
+    first, last = motions[0]
+    assert abs(first - 120) <= 8 and abs(last - 191) <= 8
+    # A 4 s stretch becomes three pieces of at most 1.5 s.
+    circle = np.linspace(0, 4 * np.pi, 480)
+    wrist = 0.3 * np.stack([np.cos(circle), np.sin(circle), np.zeros_like(circle)], axis=1)
+    pieces = H.split_by_speed(straight_arm(wrist), rate, settings)
+    assert len(pieces) == 3 and all(b - a <= 1.5 * rate for a, b in pieces)
+    states = H.sample_states(straight_arm(wrist), *pieces[0], rate, 30)
+    assert len(states) == (pieces[0][1] - pieces[0][0]) // 4 + 1 or len(states) == (pieces[0][1] - pieces[0][0]) // 4 + 2
+
+
+def test_the_database_loads_into_a_cache_that_follows_inputs_and_settings(shared_data: Path, tmp_path: Path) -> None:
+    database = tmp_path / "db"
+    (database / "06").mkdir(parents=True)
+    for trial in ("06_01", "06_02"):
+        shutil.copy(shared_data / "cmu-mocap" / "bvh" / "06" / f"{trial}.bvh", database / "06")
+    cache = tmp_path / "cache"
+    first = H.load_arm_motions(database, cache_dir=cache, progress=False)
+    assert len(first) > 0 and set(first.trials) <= {"06_01", "06_02"} and set(first.sides) == {"right", "left"}
+    assert len(list(cache.glob("*.npz"))) == 1
+    again = H.load_arm_motions(database, cache_dir=cache, progress=False)
+    assert len(again) == len(first) and all(np.array_equal(a, b) for a, b in zip(first.points, again.points))
+    H.load_arm_motions(database, H.MotionSettings(speed_threshold=0.8), cache_dir=cache, progress=False)
+    assert len(list(cache.glob("*.npz"))) == 2
+    os.utime(database / "06" / "06_01.bvh", ns=(1, 1))  # an input changed: rebuilt, not reused
+    H.load_arm_motions(database, cache_dir=cache, progress=False)
+    assert len(list(cache.glob("*.npz"))) == 3
+    with pytest.raises(FileNotFoundError, match="no SS_TT.bvh or SS_TT.amc files found for subjects"):
+        H.load_arm_motions(database, subjects=("07",), cache_dir="", progress=False)
+
+
+def test_a_bad_file_in_the_database_names_file_and_line(tmp_path: Path, shared_data: Path) -> None:
+    (tmp_path / "09").mkdir()
+    text = (shared_data / "cmu-mocap" / "bvh" / "09" / "09_06.bvh").read_text().splitlines()
+    text[200] = text[200].replace(" ", " nan ", 1)
+    (tmp_path / "09" / "09_06.bvh").write_text("\n".join(text) + "\n")
+    with pytest.raises(mocap.MocapError, match=r"09_06\.bvh:201: "):
+        H.load_arm_motions(tmp_path, cache_dir="", progress=False)
+
+
+def test_retargeting_reaches_the_scaled_elbow_and_wrist(shared_data: Path, tmp_path: Path) -> None:
+    experiment = X.HumanExperiment(X.HumanSettings.quick(), shared_data / "cmu-mocap", tmp_path / "run")
+    motions = H.load_arm_motions(shared_data / "cmu-mocap", subjects=("06",), cache_dir=tmp_path, progress=False)
+    subset = motions.select(range(0, len(motions), max(1, len(motions) // 20)))
+    queries, kept = experiment.queries(subset, seed=0)
+    assert len(kept) >= 0.8 * len(subset)
+    for query, i in zip(queries, kept):
+        scaled = experiment.scaled(subset.points[i][[0, -1]])
+        reached = advplan.human_arm().link_positions(query.start, X.KEY_LINKS)
+        np.testing.assert_allclose(reached, scaled[0], atol=0.01)
+        reached = advplan.human_arm().link_positions(query.goals[0], X.KEY_LINKS)
+        np.testing.assert_allclose(reached, scaled[1], atol=0.01)
+    # The RMSE of a motion against itself is 0; against a straight joint line, positive.
+    human = experiment.scaled(subset.points[kept[0]])
+    line = np.stack([queries[0].start, queries[0].goals[0]])
+    elbow, hand = experiment.rmse(human, line)
+    assert elbow >= 0 and hand > 0
+    assert experiment.rmse(experiment.plan_key_points(line), line) == pytest.approx((0.0, 0.0), abs=1e-9)
+
+
+def test_quick_human_run(shared_data: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    subprocess.run([sys.executable, "-m", "advplan.cli", "human", "--quick", "--data", str(shared_data / "cmu-mocap"),
+                    "--out", str(out)], check=True, capture_output=True, text=True, timeout=300, env=env)
+    results = json.loads((out / "results.json").read_text())
+    assert [r["iteration"] for r in results["iterations"]] == [0, 1]
+    for record in results["iterations"]:
+        assert 0 <= record["rmse_elbow_m"] < 1 and 0 <= record["rmse_hand_m"] < 1
+    assert results["baselines"]["straight_line"]["rmse_elbow_m"] >= 0
+    assert results["test_queries"] > 0 and results["training_queries"] > 0
+    for name in ("results.md", "rmse.png", "motions.png", "iteration_001/weights.safetensors", "iteration_001/test_paths.npz"):
+        assert (out / name).is_file(), name
+    assert "iteration 1" in (out / "results.md").read_text()
