@@ -14,7 +14,15 @@ namespace advplan::bindings {
 
 namespace py = pybind11;
 
-using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
+/// Every array argument: float64, C order, converted from other real dtypes (ints, float32, lists)
+/// without copies where none is needed. Complex input is refused rather than cast (numpy would drop
+/// the imaginary part with only a warning: a silently wrong answer).
+struct ArrayD : py::array_t<double, py::array::c_style | py::array::forcecast> {
+  using Base = py::array_t<double, py::array::c_style | py::array::forcecast>;
+  ArrayD() = default;
+  explicit ArrayD(Base base) : Base(std::move(base)) {}
+};
+
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 inline std::string shape_string(const py::array& array) {
@@ -68,3 +76,35 @@ inline py::array_t<double> pose_to_numpy(const Eigen::Isometry3d& T) {
 }
 
 }  // namespace advplan::bindings
+
+namespace pybind11::detail {
+
+template <>
+struct type_caster<advplan::bindings::ArrayD> {
+  using Base = advplan::bindings::ArrayD::Base;
+  PYBIND11_TYPE_CASTER(advplan::bindings::ArrayD, make_caster<Base>::name);
+
+  bool load(handle source, bool convert) {
+    if (!convert && !Base::check_(source)) return false;
+    const array any = array::ensure(source);
+    if (!any) {
+      PyErr_Clear();
+      return false;
+    }
+    if (any.dtype().kind() == 'c') {
+      throw type_error("expected real numbers, got an array of " + std::string(str(any.dtype())) +
+                       " (advplan takes float64; a cast would drop the imaginary part)");
+    }
+    Base converted = Base::ensure(any);
+    if (!converted) {
+      PyErr_Clear();
+      return false;
+    }
+    value = advplan::bindings::ArrayD(std::move(converted));
+    return true;
+  }
+
+  static handle cast(const advplan::bindings::ArrayD& source, return_value_policy, handle) { return source.inc_ref(); }
+};
+
+}  // namespace pybind11::detail

@@ -23,6 +23,23 @@ def _fail(path: Path, line: int, message: str) -> MocapError:
     return MocapError(f"{path}:{line}: {message}")
 
 
+def _read_lines(path: Path, kind: str) -> list[str]:
+    """The file's lines, numbered as an editor numbers them (only \\n ends a line; a \\r before it
+    is dropped). Text that is not UTF-8 is a MocapError naming the line of the first bad byte."""
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise FileNotFoundError(f"cannot read {kind} file {path}: {error}") from error
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise _fail(path, data[:error.start].count(b"\n") + 1, f"not a {kind} text file (byte {error.start} is not UTF-8)") from None
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [line[:-1] if line.endswith("\r") else line for line in lines]
+
+
 def _euler(angles_deg: np.ndarray, order: str) -> np.ndarray:
     """Rotation matrices (N, 3, 3) = R_order[0] · R_order[1] · R_order[2] for angles (N, 3) in degrees."""
     angles = np.radians(angles_deg)
@@ -92,11 +109,7 @@ class BvhMotion:
 
 def read_bvh(path: str | Path) -> BvhMotion:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise FileNotFoundError(f"cannot read BVH file {path}: {error}") from error
-    lines = text.splitlines()
+    lines = _read_lines(path, "BVH")
     joints: list[str] = []
     parents: list[int] = []
     offsets: list[list[float]] = []
@@ -217,10 +230,7 @@ class AsfSkeleton:
 
 def read_asf(path: str | Path) -> AsfSkeleton:
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as error:
-        raise FileNotFoundError(f"cannot read ASF file {path}: {error}") from error
+    lines = _read_lines(path, "ASF")
     bones: dict[str, AsfBone] = {}
     children: dict[str, list[str]] = {}
     length_unit, root_order, section, bone = 1.0, ["TX", "TY", "TZ", "RX", "RY", "RZ"], "", None
@@ -273,10 +283,7 @@ class AmcMotion:
 
 def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as error:
-        raise FileNotFoundError(f"cannot read AMC file {path}: {error}") from error
+    lines = _read_lines(path, "AMC")
     values: dict[str, list[list[float]]] = {}
     frame_count = 0
     for number, raw in enumerate(lines, start=1):

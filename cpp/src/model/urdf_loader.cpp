@@ -20,11 +20,15 @@ namespace {
 
 /// urdfdom reports what is wrong through console_bridge and returns null; this collects those
 /// messages so that the exception can say them. console_bridge's handler is global, hence the lock.
+/// Some errors urdfdom logs and then carries on past, dropping what it could not read (a collision
+/// element whose box size is "nan" vanishes): a model that loads with errors logged is refused too.
 class CapturedLog : public console_bridge::OutputHandler {
  public:
   void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
     if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) messages_.push_back(text);
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) errors_ = true;
   }
+  bool errors() const { return errors_; }
   std::string joined() const {
     std::string all;
     for (const auto& message : messages_) all += (all.empty() ? "" : "; ") + message;
@@ -33,6 +37,7 @@ class CapturedLog : public console_bridge::OutputHandler {
 
  private:
   std::vector<std::string> messages_;
+  bool errors_ = false;
 };
 
 std::mutex urdfdom_mutex;
@@ -129,7 +134,7 @@ RobotModel UrdfLoader::load(const std::string& xml, const std::string& source, c
       throw Error(source + ": invalid URDF: " + error.what());
     }
     console_bridge::restorePreviousOutputHandler();
-    if (!urdf_model) throw Error(source + ": invalid URDF: " + log.joined());
+    if (!urdf_model || log.errors()) throw Error(source + ": invalid URDF: " + log.joined());
   }
 
   const std::string base_directory = options.base_directory.empty() ? default_base_directory : options.base_directory;

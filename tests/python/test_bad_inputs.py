@@ -1,0 +1,172 @@
+"""Bad inputs that the other test files do not already cover (docs/bad-inputs.md lists them all):
+each gets a clear error or an explicit status, never a crash or a silently wrong answer."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import advplan
+from advplan import discriminator as D
+from advplan import mocap, planar
+from advplan.experiments import human as X
+
+
+@pytest.fixture(scope="module")
+def world(arm) -> advplan.CollisionWorld:
+    return advplan.CollisionWorld(arm)
+
+
+def test_nan_and_infinity_in_poses(arm, world) -> None:
+    with pytest.raises(ValueError, match="obstacle 's': pose contains NaN or infinity"):
+        world.add_obstacle("s", advplan.Shape.sphere(0.1), np.array([np.nan, 0.0, 0.0]))
+    target = np.eye(4)
+    target[0, 3] = np.inf
+    with pytest.raises(ValueError, match="target: contains NaN or infinity"):
+        advplan.solve_ik(arm, "hand", target, np.zeros(7))
+    with pytest.raises(ValueError, match=r"entry 0 \(joint 'shoulder_0'\) is nan"):
+        advplan.solve_ik(arm, "hand", np.eye(4), np.full(7, np.nan))
+    with pytest.raises(ValueError, match="radius must be positive and finite, got inf"):
+        advplan.Shape.sphere(float("inf"))
+
+
+def test_dtypes(arm) -> None:
+    with pytest.raises(TypeError, match="expected real numbers, got an array of complex128"):
+        arm.forward_kinematics(np.zeros(7, dtype=complex))
+    with pytest.raises(TypeError, match="incompatible function arguments"):
+        arm.forward_kinematics(np.array(["a"] * 7))
+    with pytest.raises(ValueError, match="is nan"):  # None becomes NaN, which is refused
+        arm.forward_kinematics(np.array([None] * 7))
+    for q in (np.zeros(7, dtype=np.float32), np.zeros(7, dtype=int), [0] * 7, np.zeros((7, 2))[:, 0]):
+        assert arm.forward_kinematics(q).shape == (len(arm.link_names), 4, 4)
+
+
+def test_empty_arrays(arm, world) -> None:
+    with pytest.raises(ValueError, match=r"q: expected shape \(7,\), got \(0,\)"):
+        arm.forward_kinematics(np.zeros(0))
+    assert arm.forward_kinematics(np.zeros((0, 7))).shape == (0, len(arm.link_names), 4, 4)
+    assert world.is_valid(np.zeros((0, 7))).shape == (0,)
+    assert advplan.plan_many([], advplan.RrtStarSettings(max_iterations=10)) == []
+    with pytest.raises(ValueError, match="real: no samples"):
+        D.train_discriminator(np.zeros((0, 30, 6)), np.zeros((4, 30, 6)))
+
+
+def test_start_or_goal_outside_the_limits_and_unreachable_goals(arm, world) -> None:
+    planner = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=50))
+    assert planner.solve(advplan.PlanningProblem(world, np.full(7, 3.0), np.zeros((1, 7)))).status == \
+        advplan.PlanStatus.invalid_start
+    goal = np.zeros(7)
+    goal[3] = 5.0  # the elbow's upper limit is π
+    assert planner.solve(advplan.PlanningProblem(world, np.zeros(7), goal[None])).status == advplan.PlanStatus.invalid_goal
+    far = np.eye(4)
+    far[0, 3] = 5.0
+    result = advplan.solve_ik(arm, "hand", far, np.zeros(7), advplan.IkSettings(orientation=False, attempts=2))
+    assert not result.success and result.position_error > 4 and arm.within_limits(result.q)
+    assert advplan.sample_goal_set(world, "hand", far, "shoulder_2", 4, advplan.IkSettings(orientation=False)).shape == (0, 7)
+    # A wall across the whole maze: the goal is valid but cannot be reached.
+    walled, start, goal = planar.example_maze()
+    planar.add_polygon(walled, "barrier", np.array([[4.6, -1.0], [5.4, -1.0], [5.4, 11.0], [4.6, 11.0]]))
+    blocked = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=500, range=1.0)).solve(
+        advplan.PlanningProblem(walled, start, goal))
+    assert blocked.status == advplan.PlanStatus.timeout and blocked.path.shape == (0, 2)
+
+
+def test_zero_and_negative_budgets_and_settings(world) -> None:
+    problem = advplan.PlanningProblem(world, np.zeros(7), np.full((1, 7), 0.1))
+    with pytest.raises(ValueError, match="range must be positive and finite, got -1"):
+        advplan.RrtStar(advplan.RrtStarSettings(range=-1.0)).solve(problem)
+    with pytest.raises(ValueError, match="max_time_s must be positive, got -1"):
+        advplan.RrtStar(advplan.RrtStarSettings(max_time_s=-1.0)).solve(problem)
+    with pytest.raises(ValueError, match="threads must be at least 1, got 0"):
+        advplan.plan_many([problem], advplan.RrtStarSettings(max_iterations=10), threads=0)
+    with pytest.raises(ValueError, match="goal_tolerance must be non-negative and finite"):
+        advplan.RrtStar(advplan.RrtStarSettings(max_iterations=10)).solve(
+            advplan.PlanningProblem(world, np.zeros(7), np.full((1, 7), 0.1), goal_tolerance=float("nan")))
+
+
+def joint(name: str, parent: str, child: str, extra: str = '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>') -> str:
+    return f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>'
+
+
+def link(name: str, geometry: str = "") -> str:
+    return f'<link name="{name}"><collision><geometry>{geometry}</geometry></collision></link>' if geometry else f'<link name="{name}"/>'
+
+
+def robot(*parts: str) -> str:
+    return '<robot name="r">' + "".join(parts) + "</robot>"
+
+
+BAD_URDFS = [
+    ("missing link", robot(link("a"), joint("j", "a", "b")), r"child link \[b\] of joint \[j\] not found"),
+    ("loop", robot(link("a"), link("b"), link("c"), joint("j1", "a", "b"), joint("j2", "b", "c"), joint("j3", "c", "a")),
+     "No root link found"),
+    ("two roots", robot(link("a"), link("b"), link("c"), joint("j1", "a", "c"), joint("j2", "b", "c")), "Two root links found"),
+    ("duplicate link", robot(link("a"), link("a"), link("b"), joint("j", "a", "b")), "link 'a' is not unique"),
+    ("duplicate joint", robot(link("a"), link("b"), link("c"), joint("j", "a", "b"), joint("j", "b", "c")),
+     "joint 'j' is not unique"),
+    ("mesh scale zero", robot(link("a"), link("b", '<mesh filename="/no/such.stl" scale="0 0 0"/>'), joint("j", "a", "b")),
+     "scale must be finite and non-zero|cannot open mesh file"),
+    ("mesh scale nan", robot(link("a"), link("b", '<mesh filename="x.stl" scale="nan 1 1"/>'), joint("j", "a", "b")),
+     r"Mesh scale was specified, but could not be parsed"),
+    ("not a mesh", robot(link("a"), link("b", '<mesh filename="/etc/hostname"/>'), joint("j", "a", "b")),
+     "cannot read mesh file '/etc/hostname'"),
+    ("missing mesh", robot(link("a"), link("b", '<mesh filename="/no/such.stl"/>'), joint("j", "a", "b")),
+     "cannot open mesh file '/no/such.stl'"),
+    ("negative sphere", robot(link("a"), link("b", '<sphere radius="-1"/>'), joint("j", "a", "b")),
+     "collision sphere: radius must be positive and finite"),
+    ("box of nan", robot(link("a"), link("b", '<box size="nan 1 1"/>'), joint("j", "a", "b")),
+     r"Could not parse collision element for Link \[b\]"),
+    ("zero cylinder", robot(link("a"), link("b", '<cylinder radius="0" length="1"/>'), joint("j", "a", "b")),
+     "collision cylinder: radius must be positive"),
+    ("reversed limits", robot(link("a"), link("b"), joint("j", "a", "b", '<axis xyz="0 0 1"/><limit lower="1" upper="-1" effort="1" velocity="1"/>')),
+     r"joint 'j' has invalid limits \[1, -1\]"),
+    ("zero axis", robot(link("a"), link("b"), joint("j", "a", "b", '<axis xyz="0 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>')),
+     "zero or non-finite axis"),
+    ("nan origin", robot(link("a"), link("b"), joint("j", "a", "b", '<origin xyz="nan 0 0"/><axis xyz="0 0 1"/>'
+                                                   '<limit lower="-1" upper="1" effort="1" velocity="1"/>')),
+     r"Malformed parent origin element for joint \[j\]"),
+    ("empty", "", "malformed URDF XML"),
+    ("garbage", "\x01garbage", "malformed URDF XML"),
+]
+
+
+@pytest.mark.parametrize("name,xml,message", BAD_URDFS, ids=[b[0] for b in BAD_URDFS])
+def test_bad_urdfs(name: str, xml: str, message: str) -> None:
+    with pytest.raises(advplan.Error, match=message):
+        advplan.RobotModel.from_urdf_string(xml, base_directory="/tmp")
+
+
+def test_motion_files_that_are_not_text(tmp_path: Path) -> None:
+    path = tmp_path / "binary.bvh"
+    path.write_bytes(b"HIERARCHY\nROOT Hips\n\xff\xfe\n")
+    with pytest.raises(mocap.MocapError, match=r"binary\.bvh:3: not a BVH text file"):
+        mocap.read_bvh(path)
+
+
+def test_a_run_folder_with_a_half_written_iteration_resumes_to_the_same_results(shared_data: Path, tmp_path: Path) -> None:
+    """What a kill leaves behind — an iteration's partial folder, or an iteration folder without its
+    metrics (written last) — is redone on resume; the results equal an uninterrupted run's."""
+    settings = X.HumanSettings.quick()
+    database = shared_data / "cmu-mocap"
+    whole = tmp_path / "whole"
+    X.HumanExperiment(settings, database, whole, cache_dir=tmp_path).run(progress=False)
+    broken = tmp_path / "broken"
+    shutil.copytree(whole, broken)
+    shutil.rmtree(broken / "iteration_001")
+    (broken / ".iteration_001.partial").mkdir()
+    (broken / ".iteration_001.partial" / "paths.npz").write_bytes(b"half a file")
+    (broken / "iteration_001").mkdir()
+    (broken / "iteration_001" / "weights.safetensors").write_bytes(b"\x00" * 10)
+    X.HumanExperiment(settings, database, broken, cache_dir=tmp_path).run(resume=True, progress=False)
+    timing = ("seconds", "_s")
+
+    def figures(run: Path) -> list[dict]:
+        records = json.loads((run / "results.json").read_text())["iterations"]
+        return [{k: v for k, v in r.items() if not k.endswith(timing)} for r in records]
+
+    assert figures(broken) == figures(whole)
+    assert not (broken / ".iteration_001.partial").exists()
