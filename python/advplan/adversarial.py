@@ -103,11 +103,14 @@ class AdversarialLoop:
                  run: str | Path, evaluate: Evaluation | None = None, *, key_point_demonstrations: bool = False,
                  progress: bool = True, ray_address: str | None = None,
                  world_factory: Callable[[], advplan.CollisionWorld] | None = None,
-                 experiment: dict[str, Any] | None = None) -> None:
+                 experiment: dict[str, Any] | None = None, extra_fakes: Sequence[np.ndarray] = ()) -> None:
         """ray_address: plan on a Ray cluster ("local": the Ray instance this process has initialised,
         or a new local one); the workers rebuild the world with `world_factory` (picklable).
         experiment: the settings of the experiment around the loop (JSON-able); recorded with the
-        loop's and, like them, required to be unchanged when a run resumes."""
+        loop's and, like them, required to be unchanged when a run resumes.
+        extra_fakes: joint-space paths that join the planner's motions as fakes in every training (for
+        example perturbed paths that show D what a motion that is not human looks like before the
+        planner finds such motions itself)."""
         if not queries:
             raise ValueError("AdversarialLoop: no queries")
         if not demonstrations:
@@ -124,6 +127,7 @@ class AdversarialLoop:
             raise ValueError("planning on Ray needs a world_factory: the workers rebuild the scene")
         self.ray_address, self.world_factory = ray_address, world_factory
         self.experiment = experiment or {}
+        self.extra_fakes = D.prefix_encodings(encoder, [p for p in extra_fakes if len(p) >= 2])
 
     # ---- planning ----
     def plan(self, queries: Sequence[Query], weights: Path | None, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
@@ -170,7 +174,7 @@ class AdversarialLoop:
 
     def _fake(self, iterations: list[int]) -> np.ndarray:
         paths = [p for i in iterations for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
-        return D.prefix_encodings(self.encoder, paths)
+        return np.concatenate([D.prefix_encodings(self.encoder, paths), self.extra_fakes])
 
     # ---- the loop ----
     def run(self, resume: bool = False) -> list[dict[str, Any]]:
@@ -178,7 +182,8 @@ class AdversarialLoop:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         settings_file = self.run_dir / "settings.json"
         recorded = {"settings": self.settings.to_json(), "experiment": self.experiment, "version": advplan.__version__,
-                    "queries": len(self.queries), "real_samples": len(self.real)}
+                    "queries": len(self.queries), "real_samples": len(self.real),
+                    "extra_fake_samples": len(self.extra_fakes)}
         done = complete_iterations(self.run_dir)
         if done and not resume:
             raise FileExistsError(f"{self.run_dir} already holds iterations {done}; resume, or choose another folder")

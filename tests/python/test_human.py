@@ -173,3 +173,30 @@ def test_quick_human_run(shared_data: Path, tmp_path: Path) -> None:
     for name in ("results.md", "rmse.png", "motions.png", "iteration_001/weights.safetensors", "iteration_001/test_paths.npz"):
         assert (out / name).is_file(), name
     assert "iteration 1" in (out / "results.md").read_text()
+
+
+def test_perturbed_fakes_stay_within_the_limits_and_join_start_and_goal(shared_data: Path, tmp_path: Path) -> None:
+    settings = X.HumanSettings.quick()
+    settings.perturbed_fakes = 3
+    experiment = X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run")
+    arm = experiment.arm
+    start, goal = np.zeros(arm.dof), np.clip(np.full(arm.dof, 0.8), arm.lower_limits, arm.upper_limits)
+    paths = experiment.perturbed_paths([X.Query(start, goal[None])] * 2, seed=1)
+    assert len(paths) == 6
+    for path in paths:
+        np.testing.assert_array_equal(path[0], start)
+        np.testing.assert_array_equal(path[-1], goal)
+        assert np.all(path >= arm.lower_limits) and np.all(path <= arm.upper_limits)
+        assert np.linalg.norm(np.diff(path, axis=0), axis=1).max() <= settings.loop.planner["range"] + 1e-9
+    again = experiment.perturbed_paths([X.Query(start, goal[None])] * 2, seed=1)
+    assert all(np.array_equal(a, b) for a, b in zip(paths, again))
+
+
+def test_a_run_does_not_resume_with_other_experiment_settings(shared_data: Path, tmp_path: Path) -> None:
+    settings = X.HumanSettings.quick()
+    settings.loop.iterations = 0
+    X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run", cache_dir=tmp_path).run(progress=False)
+    settings.normalisation = "none"
+    with pytest.raises(ValueError, match="started with other experiment"):
+        X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run", cache_dir=tmp_path).run(resume=True,
+                                                                                                        progress=False)

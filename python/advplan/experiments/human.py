@@ -13,6 +13,7 @@ straight-line joint interpolation and naive RRT* (iteration 0).
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from dataclasses import dataclass, field
 from itertools import pairwise
@@ -49,6 +50,10 @@ class HumanSettings:
     #: Joint-space step for drawing plans densely before the RMSE (rad).
     rmse_resolution: float = 0.02
     normalisation: str = "mean_direction"
+    #: Perturbed paths per training query that join the fakes (see HumanExperiment.perturbed_paths).
+    perturbed_fakes: int = 0
+    #: Standard deviation of the perturbation of their waypoints (rad).
+    perturbation: float = 0.3
     #: Demonstrations are redrawn with states this far apart (summed elbow and wrist travel, m) before
     #: encoding, so that D compares them with planner paths at the planner's resolution (a path's
     #: states are its tree nodes); None keeps the motion capture's state rate.
@@ -154,17 +159,28 @@ class HumanExperiment:
         arc = np.linalg.norm(np.diff(points, axis=0), axis=2).sum()
         return resample_by_arc_length(points, max(2, int(np.ceil(arc / step)) + 1))
 
-    # ---- evaluation ----
-    def densify(self, path: np.ndarray) -> np.ndarray:
-        """Joint-space path with every edge cut into steps ≤ rmse_resolution (the motion the arm makes)."""
-        parts = [path[:1]]
-        for a, b in pairwise(path):
-            steps = max(1, int(np.ceil(np.linalg.norm(b - a) / self.settings.rmse_resolution)))
-            parts.append(a + np.linspace(0, 1, steps + 1)[1:, None] * (b - a))
-        return np.concatenate(parts)
+    def perturbed_paths(self, queries: list[Query], seed: int) -> list[np.ndarray]:
+        """perturbed_fakes paths per query: the straight joint line start → goal with 1–3 waypoints
+        moved by N(0, perturbation²) per joint, clipped into the limits, edges cut to the planner's
+        range. Motions a planner makes and no human does: as fakes from the first training on, D
+        learns to reject detours before the planner has to find them."""
+        rng = np.random.default_rng(seed)
+        step = float(self.settings.loop.planner.get("range", 0.5))
+        lower, upper = self.arm.lower_limits, self.arm.upper_limits
+        paths = []
+        for query in queries:
+            start, goal = query.start, query.goals[0]
+            for _ in range(self.settings.perturbed_fakes):
+                waypoints = int(rng.integers(1, 4))
+                t = np.sort(rng.uniform(0.15, 0.85, waypoints))
+                middle = start + t[:, None] * (goal - start) + rng.normal(0, self.settings.perturbation, (waypoints, len(start)))
+                paths.append(subdivide(np.vstack([start, np.clip(middle, lower, upper), goal]), step))
+        return paths
 
+    # ---- evaluation ----
     def plan_key_points(self, path: np.ndarray) -> np.ndarray:
-        return self.encoder.key_points(self.densify(path))
+        """Key points of the motion the arm makes along a joint-space path (drawn densely)."""
+        return self.encoder.key_points(subdivide(path, self.settings.rmse_resolution))
 
     def rmse(self, human: np.ndarray, path: np.ndarray) -> tuple[float, float]:
         """RMSE (m) of elbow and wrist between a scaled human motion and a plan, both resampled to
@@ -206,6 +222,8 @@ class HumanExperiment:
         train_queries, _ = self.queries(train.select(query_pool), s.seed)
         test_queries, test_kept = self.queries(test, s.seed + 100_000)
         test_humans = [self.scaled(test.points[i]) for i in test_kept]
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        save_paths(self.run_dir / "test_motions.npz", test_humans)  # for the figures, redrawn from the folder
         stages["retargeting_s"] = time.perf_counter() - t
         if not train_queries or not test_queries:
             raise ValueError(f"{self.database}: no motion retargets within {s.retarget_tolerance} m "
@@ -226,9 +244,11 @@ class HumanExperiment:
             return record
 
         demonstrations = [self.sparse(p) for p in train.points]
+        extra_fakes = self.perturbed_paths(train_queries, s.seed + 7)
         loop = AdversarialLoop(self.world, self.encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
                                key_point_demonstrations=True, progress=progress, ray_address=ray_address,
-                               world_factory=world, experiment=dataclasses.asdict(s))
+                               world_factory=world, experiment=dataclasses.asdict(s),
+                               extra_fakes=extra_fakes)
         iterations = loop.run(resume=resume)
         summary = {
             "settings": dataclasses.asdict(s), "version": advplan.__version__, "database": str(self.database),
@@ -240,13 +260,17 @@ class HumanExperiment:
         }
         write_json(self.run_dir / "results.json", summary)
         write_text(self.run_dir / "results.md", table(summary))
-        plot_rmse(summary, self.run_dir / "rmse.png")
-        self.plot_motions(test_humans, self.run_dir / "motions.png")
+        self.figures()
         return summary
 
+    def figures(self) -> None:
+        """rmse.png and motions.png, from the run folder alone."""
+        plot_rmse(json.loads((self.run_dir / "results.json").read_text()), self.run_dir / "rmse.png")
+        self.plot_motions(load_paths(self.run_dir / "test_motions.npz"), self.run_dir / "motions.png")
+
     def plot_motions(self, humans: list[np.ndarray], out: Path, count: int = 3) -> None:
-        """A few test motions, front (y–z) and side (x–z) views: elbow and wrist of the human (scaled),
-        of naive RRT* and of the last iteration."""
+        """The test motions whose wrist travels farthest (count of them), front (y–z) and side (x–z)
+        views: elbow and wrist of the human (scaled to the arm), of naive RRT* and of the last iteration."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -258,7 +282,8 @@ class HumanExperiment:
             return
         naive = load_paths(self.run_dir / f"iteration_{done[0]:03d}" / "test_paths.npz")
         learned = load_paths(self.run_dir / f"iteration_{done[-1]:03d}" / "test_paths.npz")
-        pick = np.linspace(0, len(humans) - 1, min(count, len(humans))).round().astype(int)
+        travel = [np.linalg.norm(np.diff(h[:, 2], axis=0), axis=1).sum() for h in humans]
+        pick = np.argsort(travel)[::-1][:count]
         figure, axes = plt.subplots(2, len(pick), figsize=(3.6 * len(pick), 6.6), squeeze=False)
         for column, i in enumerate(pick):
             drawn = {"human": (humans[i], "k"), f"naive (iteration {done[0]})": (self.plan_key_points(naive[i]), "tab:red"),
@@ -270,12 +295,21 @@ class HumanExperiment:
                     axis.plot(points[:, 2, u], points[:, 2, v], "-", color=colour, lw=1.5, label=label)
                     axis.plot(points[-1, 2, u], points[-1, 2, v], "o", color=colour, ms=3)
                 axis.plot(self.shoulder[u], self.shoulder[v], "ks", ms=4)
-                axis.set_aspect("equal")
+                axis.set_aspect("equal", adjustable="datalim")
                 axis.set_title(f"test motion {i}, {plane}", fontsize=8)
         axes[0, 0].legend(fontsize=7, title="wrist — / elbow --", title_fontsize=7)
         figure.tight_layout()
         figure.savefig(out, dpi=110)
         plt.close(figure)
+
+
+def subdivide(path: np.ndarray, step: float) -> np.ndarray:
+    """A joint-space path with every edge cut into equal pieces no longer than `step`."""
+    parts = [path[:1]]
+    for a, b in pairwise(path):
+        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        parts.append(a + np.linspace(0, 1, pieces + 1)[1:, None] * (b - a))
+    return np.concatenate(parts)
 
 
 def resample_by_arc_length(points: np.ndarray, count: int) -> np.ndarray:
