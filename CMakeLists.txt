@@ -8,6 +8,10 @@ option(ADVPLAN_BUILD_PYTHON "Build the pybind11 extension advplan._core" ON)
 # advplan is built where it runs (pip builds it from source), so it may use that CPU's vector
 # units: the discriminator's forward pass and FK gain several times. Turn off for portable wheels.
 option(ADVPLAN_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
+# `make test-sanitize`: the core, the extension and the C++ tests under ASan + UBSan.
+option(ADVPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# `make fuzz`: libFuzzer targets for the file readers (tests/fuzz); needs Clang, implies the sanitizers.
+option(ADVPLAN_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (Clang)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -20,6 +24,17 @@ endif()
 
 if(ADVPLAN_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(ADVPLAN_SANITIZE OR ADVPLAN_BUILD_FUZZERS)
+  # UBSan findings abort (no recover), so a clean run means none happened.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(ADVPLAN_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "ADVPLAN_BUILD_FUZZERS needs Clang (libFuzzer): configure with CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -107,4 +122,13 @@ if(ADVPLAN_BUILD_TESTS)
     ADVPLAN_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
   include(GoogleTest)
   gtest_discover_tests(advplan_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+if(ADVPLAN_BUILD_FUZZERS)
+  foreach(reader urdf srdf safetensors)
+    add_executable(fuzz_${reader} tests/fuzz/fuzz_${reader}.cpp)
+    target_link_libraries(fuzz_${reader} PRIVATE advplan_core)
+    target_link_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
+    target_compile_definitions(fuzz_${reader} PRIVATE ADVPLAN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  endforeach()
 endif()

@@ -37,7 +37,7 @@ def _read_lines(path: Path, kind: str) -> list[str]:
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines.pop()
-    return [line[:-1] if line.endswith("\r") else line for line in lines]
+    return [line.removesuffix("\r") for line in lines]
 
 
 def _euler(angles_deg: np.ndarray, order: str) -> np.ndarray:
@@ -130,12 +130,18 @@ def read_bvh(path: str | Path) -> BvhMotion:
                 raise _fail(path, i + 1, f"{key} needs one name")
             if key == "ROOT" and joints:
                 raise _fail(path, i + 1, "a second ROOT")
+            if key == "JOINT" and (not stack or end_site_depth or pending != -1):
+                raise _fail(path, i + 1, "JOINT outside a joint's braces")
+            if words[1] in joints:
+                raise _fail(path, i + 1, f"joint {words[1]!r} defined twice")
             joints.append(words[1])
             parents.append(stack[-1] if stack else -1)
             offsets.append([0.0, 0.0, 0.0])
             channels.append([])
             pending = len(joints) - 1
         elif key == "End":
+            if not stack or end_site_depth or pending != -1:
+                raise _fail(path, i + 1, "End Site outside a joint's braces")
             pending = -2
         elif key == "{":
             if pending == -2:
@@ -152,6 +158,8 @@ def read_bvh(path: str | Path) -> BvhMotion:
                 stack.pop()
             else:
                 raise _fail(path, i + 1, "unbalanced '}'")
+        elif key in ("OFFSET", "CHANNELS") and (pending != -1 or not (stack or end_site_depth)):
+            raise _fail(path, i + 1, f"{key} outside a joint's braces")
         elif key == "OFFSET":
             try:
                 values = [float(v) for v in words[1:]]
@@ -168,8 +176,10 @@ def read_bvh(path: str | Path) -> BvhMotion:
             except (IndexError, ValueError) as error:
                 raise _fail(path, i + 1, "CHANNELS needs a count") from error
             names = words[2:]
-            if len(names) != count or not set(names) <= valid:
-                raise _fail(path, i + 1, f"CHANNELS: expected {count} of {sorted(valid)}, got {names}")
+            if len(names) != count or not set(names) <= valid or len(set(names)) != len(names):
+                raise _fail(path, i + 1, f"CHANNELS: expected {count} distinct of {sorted(valid)}, got {names}")
+            if end_site_depth:
+                raise _fail(path, i + 1, "CHANNELS in an End Site")
             channels[stack[-1]] = names
         elif key == "MOTION":
             break
@@ -177,13 +187,17 @@ def read_bvh(path: str | Path) -> BvhMotion:
             raise _fail(path, i + 1, f"unexpected {key!r} in the hierarchy")
     else:
         raise _fail(path, len(lines), "no MOTION section (truncated?)")
-    if stack or end_site_depth:
+    if stack or end_site_depth or pending != -1:
         raise _fail(path, i + 1, "the hierarchy's braces do not close")
+    if not joints:
+        raise _fail(path, i + 1, "no ROOT in the hierarchy")
     try:
         n_frames = int(lines[i + 1].split(":")[1])
         frame_time = float(lines[i + 2].split(":")[1])
     except (IndexError, ValueError) as error:
         raise _fail(path, i + 2, "expected 'Frames: N' and 'Frame Time: T' after MOTION") from error
+    if not (np.isfinite(frame_time) and frame_time > 0) or n_frames < 0:
+        raise _fail(path, i + 2, f"Frames must be ≥ 0 and Frame Time positive, got {n_frames} and {frame_time}")
     width = sum(len(c) for c in channels)
     rows = [(number, line) for number, line in enumerate(lines[i + 3:], start=i + 4) if line.strip()]
     if len(rows) != n_frames:
@@ -228,12 +242,22 @@ class AsfSkeleton:
         return (1.0 / self.length_unit) * INCH
 
 
+ROOT_ORDER = ("TX", "TY", "TZ", "RX", "RY", "RZ")
+
+
+def _finite(path: Path, number: int, words: list[str], count: int, what: str) -> list[float]:
+    values = [float(v) for v in words]
+    if len(values) != count or not np.all(np.isfinite(values)):
+        raise _fail(path, number, f"{what} needs {count} finite numbers, got {words}")
+    return values
+
+
 def read_asf(path: str | Path) -> AsfSkeleton:
     path = Path(path)
     lines = _read_lines(path, "ASF")
     bones: dict[str, AsfBone] = {}
     children: dict[str, list[str]] = {}
-    length_unit, root_order, section, bone = 1.0, ["TX", "TY", "TZ", "RX", "RY", "RZ"], "", None
+    length_unit, root_order, section, bone = 1.0, list(ROOT_ORDER), "", None
     for number, raw in enumerate(lines, start=1):
         words = raw.split("#")[0].split()
         if not words:
@@ -244,35 +268,65 @@ def read_asf(path: str | Path) -> AsfSkeleton:
         try:
             if section == ":units" and words[0] == "length":
                 length_unit = float(words[1])
+                if not (np.isfinite(length_unit) and length_unit > 0):
+                    raise _fail(path, number, f"length unit must be positive and finite, got {words[1]}")
             elif section == ":root" and words[0] == "order":
-                root_order = words[1:]
+                root_order = [w.upper() for w in words[1:]]
+                if sorted(root_order) != sorted(ROOT_ORDER):
+                    raise _fail(path, number, f"root order must list {' '.join(ROOT_ORDER)} once each, got {words[1:]}")
             elif section == ":bonedata":
                 if words[0] == "begin":
+                    if bone is not None:
+                        raise _fail(path, number, "'begin' inside a bone (a missing 'end')")
                     bone = {"dof": []}
                 elif words[0] == "end":
+                    if bone is None:
+                        raise _fail(path, number, "'end' without 'begin'")
                     b = AsfBone(bone["name"], np.array(bone["direction"]), bone["length"], np.array(bone["axis"]),
                                 bone["axis_order"], bone["dof"])
+                    if b.name in bones or b.name == "root":
+                        raise _fail(path, number, f"bone {b.name!r} defined twice")
                     bones[b.name] = b
                     bone = None
                 elif bone is not None and words[0] == "name":
                     bone["name"] = words[1]
                 elif bone is not None and words[0] == "direction":
-                    bone["direction"] = [float(v) for v in words[1:4]]
+                    bone["direction"] = _finite(path, number, words[1:4], 3, "direction")
                 elif bone is not None and words[0] == "length":
-                    bone["length"] = float(words[1])
+                    bone["length"] = _finite(path, number, words[1:2], 1, "length")[0]
                 elif bone is not None and words[0] == "axis":
-                    bone["axis"], bone["axis_order"] = [float(v) for v in words[1:4]], words[4]
+                    bone["axis"], bone["axis_order"] = _finite(path, number, words[1:4], 3, "axis"), words[4].upper()
+                    if sorted(bone["axis_order"]) != ["X", "Y", "Z"]:
+                        raise _fail(path, number, f"axis order must be a permutation of XYZ, got {words[4]!r}")
                 elif bone is not None and words[0] == "dof":
                     bone["dof"] = [w.lower() for w in words[1:]]
+                    unsupported = [d for d in bone["dof"] if d not in ("rx", "ry", "rz")]
+                    if unsupported or len(set(bone["dof"])) != len(bone["dof"]):
+                        raise _fail(path, number, f"dof must be distinct rx, ry, rz (translations and length are not "
+                                                  f"supported), got {words[1:]}")
             elif section == ":hierarchy" and words[0] not in ("begin", "end"):
+                if words[0] in children:
+                    raise _fail(path, number, f"{words[0]!r} has a second line of children in the hierarchy")
                 children[words[0]] = words[1:]
         except (IndexError, ValueError, KeyError) as error:
-            raise _fail(path, number, f"malformed {section} entry: {raw.strip()!r} ({error})") from error
+            if isinstance(error, MocapError):
+                raise
+            raise _fail(path, number, f"malformed {section} entry: {raw.strip()!r} ({error!r})") from error
+    if bone is not None:
+        raise _fail(path, len(lines), "the last bone has no 'end' (truncated?)")
     for parent, kids in children.items():
         for name in [parent, *kids]:
             if name != "root" and name not in bones:
                 raise _fail(path, len(lines), f"the hierarchy names an unknown bone {name!r}")
-    return AsfSkeleton(path, bones, children, length_unit, [w.upper() for w in root_order])
+    # A tree from the root: no bone with two parents, no cycle (forward kinematics walks it).
+    seen, stack = {"root"}, ["root"]
+    while stack:
+        for kid in children.get(stack.pop(), []):
+            if kid in seen:
+                raise _fail(path, len(lines), f"the hierarchy reaches bone {kid!r} twice (two parents or a cycle)")
+            seen.add(kid)
+            stack.append(kid)
+    return AsfSkeleton(path, bones, children, length_unit, root_order)
 
 
 @dataclass
@@ -306,6 +360,8 @@ def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
         if not np.all(np.isfinite(numbers)):
             raise _fail(path, number, f"bone {name!r}: NaN or infinity")
         values.setdefault(name, []).append(numbers)
+    if frame_count == 0 or "root" not in values:
+        raise _fail(path, max(1, len(lines)), "no frames with root values (not an AMC motion, or truncated)")
     for name, rows in values.items():
         if len(rows) != frame_count:
             raise _fail(path, len(lines), f"bone {name!r} appears in {len(rows)} of {frame_count} frames (truncated?)")

@@ -1,0 +1,186 @@
+"""Builds and runs every fuzz target; writes docs/results/fuzz.json (or, with --smoke, only checks).
+
+    python tests/fuzz/run.py                 # the long run: each target 1 M executions or 10 min
+    python tests/fuzz/run.py --smoke         # CI: the regression inputs, then a few seconds each
+
+C++ readers (URDF, SRDF, safetensors) are libFuzzer binaries built with Clang, ASan and UBSan in
+build/fuzz; the Python motion capture readers (BVH, ASF, AMC) run under atheris. Seed corpora come
+from the real files (data/, ../shared/data, an exported discriminator) and are built in
+build/fuzz/corpus; every input that once crashed a target is kept in tests/fuzz/regressions/<target>/
+and replayed first. Targets run two at a time (the machine's cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from datetime import datetime, timezone
+from pathlib import Path
+
+from advplan.runs import write_json
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED = Path(os.environ.get("ADVPLAN_SHARED_DATA", REPO.parent / "shared" / "data"))
+BUILD = REPO / "build" / "fuzz"
+REGRESSIONS = Path(__file__).resolve().parent / "regressions"
+CPP_TARGETS = ("urdf", "srdf", "safetensors")
+PY_TARGETS = ("bvh", "asf", "amc")
+#: Inputs larger than this are not generated (the seeds are cut to it): parsers' edge cases live in
+#: the structure, and big inputs only slow the search.
+MAX_LEN = 16384
+HUMAN_ARM_SRDF = """<?xml version="1.0"?>
+<robot name="human_arm">
+  <group name="arm"><chain base_link="torso" tip_link="hand"/></group>
+  <group name="upper"><joint name="shoulder_0"/><joint name="shoulder_1"/><joint name="shoulder_2"/></group>
+  <disable_collisions link1="torso" link2="shoulder" reason="Adjacent"/>
+  <disable_collisions link1="elbow" link2="wrist" reason="Never"/>
+</robot>
+"""
+
+
+def build() -> None:
+    clang = shutil.which("clang++-14") or shutil.which("clang++")
+    if clang is None:
+        sys.exit("fuzzing needs Clang (libFuzzer): apt-get install clang-14")
+    subprocess.run(["cmake", "-S", str(REPO), "-B", str(BUILD), "-G", "Ninja", f"-DCMAKE_CXX_COMPILER={clang}",
+                    "-DCMAKE_BUILD_TYPE=RelWithDebInfo", "-DADVPLAN_BUILD_FUZZERS=ON", "-DADVPLAN_BUILD_PYTHON=OFF",
+                    "-DADVPLAN_BUILD_TESTS=OFF", "-DADVPLAN_NATIVE=OFF"], check=True, stdout=subprocess.DEVNULL)
+    jobs = os.environ.get("ADVPLAN_FUZZ_BUILD_JOBS", str(os.cpu_count() or 2))
+    subprocess.run(["cmake", "--build", str(BUILD), "--parallel", jobs], check=True)
+
+
+def seed_corpora() -> dict[str, Path]:
+    """build/fuzz/corpus/<target>/: real files, cut to MAX_LEN where they are longer."""
+    root = BUILD / "corpus"
+    corpora = {}
+    seeds: dict[str, list[tuple[str, bytes]]] = {t: [] for t in (*CPP_TARGETS, *PY_TARGETS)}
+    for urdf in sorted([*(REPO / "data").rglob("*.urdf"), *(SHARED / "robots").rglob("*.urdf")]):
+        seeds["urdf"].append((urdf.name, urdf.read_bytes()))
+    seeds["srdf"].append(("human_arm.srdf", HUMAN_ARM_SRDF.encode()))
+    for srdf in sorted((SHARED / "robots").rglob("*.srdf")):
+        seeds["srdf"].append((srdf.name, srdf.read_bytes()))
+    seeds["safetensors"] += exported_weights()
+    mocap = SHARED / "cmu-mocap"
+    for bvh in sorted((mocap / "bvh").rglob("*.bvh"))[::20]:
+        seeds["bvh"].append((bvh.name, shorten_bvh(bvh.read_text())))
+    for asf in sorted((mocap / "asf-amc").rglob("*.asf")):
+        seeds["asf"].append((asf.name, asf.read_bytes()))
+    for amc in sorted((mocap / "asf-amc").rglob("*.amc")):
+        seeds["amc"].append((amc.name, amc.read_bytes()[:MAX_LEN]))
+    for target, files in seeds.items():
+        folder = root / target
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        for name, data in files:
+            (folder / name).write_bytes(data[:MAX_LEN] if target != "safetensors" else data)
+        corpora[target] = folder
+    return corpora
+
+
+def shorten_bvh(text: str, frames: int = 3) -> bytes:
+    """A real BVH with its motion cut to a few frames (and the frame count to match)."""
+    head, _, motion = text.partition("MOTION")
+    lines = motion.strip().splitlines()
+    kept = lines[2:2 + frames]
+    return (f"{head}MOTION\nFrames: {len(kept)}\n{lines[1]}\n" + "\n".join(kept) + "\n").encode()
+
+
+def exported_weights() -> list[tuple[str, bytes]]:
+    """An exported discriminator (default and small architectures), as the loop writes them."""
+    from advplan import discriminator as D
+
+    out = []
+    with tempfile.TemporaryDirectory() as folder:
+        for name, architecture in (("default", D.Architecture()), ("small", D.Architecture(samples=8, channels=(4,),
+                                                                                          kernel=3, strides=(1,)))):
+            path = D.export_discriminator(D.Discriminator(architecture), Path(folder) / f"{name}.safetensors",
+                                          key_links=["shoulder", "elbow", "hand"])
+            out.append((path.name, path.read_bytes()))
+    return out
+
+
+def command(target: str, *args: str) -> list[str]:
+    if target in CPP_TARGETS:
+        return [str(BUILD / f"fuzz_{target}"), *args]
+    return [sys.executable, str(Path(__file__).resolve().parent / "fuzz_mocap.py"), target, *args]
+
+
+def replay_regressions(target: str) -> int:
+    """Runs the target on every kept crash input; returns how many still fail."""
+    inputs = sorted((REGRESSIONS / target).glob("*")) if (REGRESSIONS / target).is_dir() else []
+    if not inputs:
+        return 0
+    result = subprocess.run(command(target, *map(str, inputs)), capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        print(result.stdout[-3000:], result.stderr[-3000:], sep="\n")
+    return 0 if result.returncode == 0 else len(inputs)
+
+
+def fuzz(target: str, corpus: Path, runs: int, seconds: int) -> dict:
+    artifacts = BUILD / "artifacts" / target
+    artifacts.mkdir(parents=True, exist_ok=True)
+    work = BUILD / "work" / target  # new inputs go here, the seeds stay as they are
+    work.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    result = subprocess.run(command(target, str(work), str(corpus), f"-runs={runs}", f"-max_total_time={seconds}",
+                                    f"-max_len={MAX_LEN}", "-timeout=20", "-rss_limit_mb=4096", "-print_final_stats=1",
+                                    f"-artifact_prefix={artifacts}/"),
+                            capture_output=True, text=True, check=False)
+    log = result.stdout + result.stderr
+    (BUILD / f"{target}.log").write_text(log)
+    executions = [int(m) for m in re.findall(r"stat::number_of_executed_units:\s*(\d+)", log)]
+    coverage = [int(m) for m in re.findall(r"cov: (\d+)", log)]
+    features = [int(m) for m in re.findall(r"ft: (\d+)", log)]
+    crashes = sorted(p.name for p in artifacts.iterdir() if p.name.startswith(("crash-", "leak-", "timeout-", "oom-")))
+    return {"target": target, "engine": "libFuzzer" if target in CPP_TARGETS else "atheris",
+            "executions": executions[-1] if executions else 0,
+            "coverage_edges": max(coverage) if coverage else 0, "features": max(features) if features else 0,
+            "seconds": round(time.perf_counter() - start, 1), "exit_code": result.returncode,
+            "crash_inputs": crashes, "seed_files": len(list(corpus.iterdir()))}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--smoke", action="store_true", help="regression inputs and a few seconds per target (CI)")
+    parser.add_argument("--runs", type=int, default=1_000_000)
+    parser.add_argument("--seconds", type=int, default=600)
+    parser.add_argument("--targets", nargs="*", default=[*CPP_TARGETS, *PY_TARGETS])
+    args = parser.parse_args()
+    if args.smoke:
+        args.runs, args.seconds = 2000, 20
+    build()
+    corpora = seed_corpora()
+    open_regressions = {t: replay_regressions(t) for t in args.targets}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        rows = list(pool.map(lambda t: fuzz(t, corpora[t], args.runs, args.seconds), args.targets))
+    for row in rows:
+        found = len(list((REGRESSIONS / row["target"]).glob("*"))) if (REGRESSIONS / row["target"]).is_dir() else 0
+        row["crashes_found"] = found + len(row["crash_inputs"])
+        row["crashes_open"] = open_regressions[row["target"]] + len(row["crash_inputs"])
+        print(f"{row['target']:12s} {row['engine']:9s} {row['executions']:>9,} executions {row['seconds']:>6.0f} s  "
+              f"coverage {row['coverage_edges']:>5} edges  crashes found {row['crashes_found']}, open {row['crashes_open']}")
+    failed = [r["target"] for r in rows if r["crashes_open"] or r["exit_code"] != 0]
+    if not args.smoke:
+        payload = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                   "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
+                   "settings": {"runs": args.runs, "max_seconds": args.seconds, "max_len": MAX_LEN},
+                   "targets": rows}
+        out = REPO / "docs" / "results" / "fuzz.json"
+        write_json(out, payload)
+        print(f"wrote {out}")
+    if failed:
+        print(f"findings in {failed}: inputs in {BUILD / 'artifacts'}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
