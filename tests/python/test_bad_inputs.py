@@ -101,11 +101,14 @@ def robot(*parts: str) -> str:
 
 
 BAD_URDFS = [
-    ("missing link", robot(link("a"), joint("j", "a", "b")), r"child link \[b\] of joint \[j\] not found"),
+    ("missing link", robot(link("a"), joint("j", "a", "b")), r"<urdf string>:1: invalid URDF: joint 'j' names a missing child link 'b'"),
     ("loop", robot(link("a"), link("b"), link("c"), joint("j1", "a", "b"), joint("j2", "b", "c"), joint("j3", "c", "a")),
-     "No root link found"),
-    ("two roots", robot(link("a"), link("b"), link("c"), joint("j1", "a", "c"), joint("j2", "b", "c")), "Two root links found"),
-    ("duplicate link", robot(link("a"), link("a"), link("b"), joint("j", "a", "b")), "link 'a' is not unique"),
+     r"no root link \(the joints form a loop\)"),
+    ("two roots", robot(link("a"), link("b"), link("c"), joint("j1", "a", "c"), joint("j2", "b", "c")), "link 'c' is the child of two joints"),
+    ("unconnected links", robot(link("a"), link("b")), r"two or more root links \('a', 'b'\)"),
+    ("a loop beside the tree", robot(link("r"), link("b"), link("c"), joint("j1", "b", "c"), joint("j2", "c", "b")),
+     "some links form a loop not connected to the root"),
+    ("duplicate link", robot(link("a"), link("a"), link("b"), joint("j", "a", "b")), "<urdf string>:1: invalid URDF: link 'a' is not unique"),
     ("duplicate joint", robot(link("a"), link("b"), link("c"), joint("j", "a", "b"), joint("j", "b", "c")),
      "joint 'j' is not unique"),
     ("mesh scale zero", robot(link("a"), link("b", '<mesh filename="/no/such.stl" scale="0 0 0"/>'), joint("j", "a", "b")),
@@ -170,3 +173,32 @@ def test_a_run_folder_with_a_half_written_iteration_resumes_to_the_same_results(
 
     assert figures(broken) == figures(whole)
     assert not (broken / ".iteration_001.partial").exists()
+
+
+def test_plan_many_under_stress_is_deterministic(arm, tmp_path: Path) -> None:
+    """Sixteen threads on a two-core machine, many queries, the discriminator in the cost (per-thread
+    buffers in the encoder and the network) and a Python cost (the GIL taken from worker threads):
+    the same results as one thread, twice. tools/test-sanitize.sh runs this under ASan and UBSan."""
+    world = advplan.CollisionWorld(arm)
+    world.add_obstacle("sphere", advplan.Shape.sphere(0.12), np.array([0.25, -0.28, 0.10]))
+    encoder = advplan.MotionEncoder(arm)
+    torch_model = D.Discriminator()
+    network = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(torch_model, tmp_path / "d.safetensors",
+                                                                         key_links=encoder.key_links)))
+    learned = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (2.0, advplan.DiscriminatorCost(encoder, network))])
+    python_cost = advplan.PythonCost(lambda prefixes: np.array([float(len(p)) * 1e-3 for p in prefixes]), "states")
+    rng = np.random.default_rng(5)
+    problems = []
+    while len(problems) < 48:
+        a, b = rng.uniform(arm.lower_limits, arm.upper_limits), rng.uniform(arm.lower_limits, arm.upper_limits)
+        if world.is_valid(a) and world.is_valid(b):
+            cost = (learned, python_cost, None)[len(problems) % 3]
+            problems.append(advplan.PlanningProblem(world, a, b[None], cost=cost) if cost is not None
+                            else advplan.PlanningProblem(world, a, b[None]))
+    settings = advplan.RrtStarSettings(max_iterations=300, range=0.5, resolution=0.05, seed=3)
+    one = advplan.plan_many(problems, settings, threads=1)
+    for _ in range(2):
+        many = advplan.plan_many(problems, settings, threads=16)
+        for x, y in zip(one, many):
+            assert x.status == y.status and x.cost == y.cost
+            np.testing.assert_array_equal(x.path, y.path)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <numbers>
 #include <sstream>
@@ -109,6 +110,65 @@ std::string UrdfLoader::resolve_mesh_path(const std::string& uri, const std::str
   return (fs::path(base_directory) / uri).string();
 }
 
+namespace {
+
+/// The link/joint structure, checked before urdfdom sees it: names unique, joints between links that
+/// exist, one parent per link, one root. urdfdom checks most of this too, but leaks the model it was
+/// building when the tree fails (found by fuzzing), and its messages carry no line.
+void check_tree(const TiXmlDocument& document, const std::string& source) {
+  const TiXmlElement* robot = document.RootElement();
+  if (robot == nullptr || std::string(robot->Value()) != "robot") {
+    throw Error(source + ": invalid URDF: the root element must be <robot>");
+  }
+  const auto where = [&](const TiXmlElement* e) { return source + ":" + std::to_string(e->Row()) + ": invalid URDF: "; };
+  std::map<std::string, const TiXmlElement*> links, joints;
+  std::map<std::string, std::string> parent_of;
+  for (const TiXmlElement* e = robot->FirstChildElement("link"); e; e = e->NextSiblingElement("link")) {
+    const char* name = e->Attribute("name");
+    if (name == nullptr) throw Error(where(e) + "a <link> without a name");
+    if (!links.emplace(name, e).second) throw Error(where(e) + "link '" + name + "' is not unique");
+  }
+  for (const TiXmlElement* e = robot->FirstChildElement("joint"); e; e = e->NextSiblingElement("joint")) {
+    const char* name = e->Attribute("name");
+    if (name == nullptr) throw Error(where(e) + "a <joint> without a name");
+    if (!joints.emplace(name, e).second) throw Error(where(e) + "joint '" + name + "' is not unique");
+    std::string ends[2];
+    const char* tags[2] = {"parent", "child"};
+    for (int k = 0; k < 2; ++k) {
+      const TiXmlElement* end = e->FirstChildElement(tags[k]);
+      const char* link = end ? end->Attribute("link") : nullptr;
+      if (link == nullptr) throw Error(where(e) + "joint '" + name + "' has no <" + tags[k] + " link=...>");
+      if (links.count(link) == 0) throw Error(where(e) + "joint '" + name + "' names a missing " + tags[k] + " link '" + link + "'");
+      ends[k] = link;
+    }
+    if (!parent_of.emplace(ends[1], ends[0]).second) {
+      throw Error(where(e) + "link '" + ends[1] + "' is the child of two joints (joint '" + name + "' is the second)");
+    }
+  }
+  std::vector<std::string> roots;
+  for (const auto& [name, element] : links) {
+    if (parent_of.count(name) == 0) roots.push_back(name);
+  }
+  if (roots.size() != 1) {
+    throw Error(source + ": invalid URDF: " + (roots.empty() ? std::string("no root link (the joints form a loop)")
+                                                             : "two or more root links ('" + roots[0] + "', '" + roots[1] + "')"));
+  }
+  // With one parent per link and one root, a cycle would leave its links unreachable from the root.
+  std::map<std::string, std::vector<std::string>> children;
+  for (const auto& [child, parent] : parent_of) children[parent].push_back(child);
+  std::vector<std::string> stack{roots[0]};
+  std::size_t reached = 0;
+  while (!stack.empty()) {
+    const std::string link = stack.back();
+    stack.pop_back();
+    ++reached;
+    for (const auto& child : children[link]) stack.push_back(child);
+  }
+  if (reached != links.size()) throw Error(source + ": invalid URDF: some links form a loop not connected to the root");
+}
+
+}  // namespace
+
 RobotModel UrdfLoader::load(const std::string& xml, const std::string& source, const RobotLoadOptions& options,
                             const std::string& default_base_directory) {
   // urdfdom's own parser drops the line of an XML syntax error; TinyXML keeps it.
@@ -121,6 +181,7 @@ RobotModel UrdfLoader::load(const std::string& xml, const std::string& source, c
               << ": malformed URDF XML: " << document.ErrorDesc();
       throw Error(message.str());
     }
+    check_tree(document, source);
   }
   urdf::ModelInterfaceSharedPtr urdf_model;
   {

@@ -129,9 +129,16 @@ DiscriminatorNetwork DiscriminatorNetwork::load(const std::string& path) {
   const int kernel = file.meta_int("kernel");
   const std::vector<int> channels = file.meta_ints("channels");
   const std::vector<int> strides = file.meta_ints("strides");
-  if (network.samples_ < 1 || network.width_ < 1 || kernel < 1 || kernel % 2 == 0 || channels.empty() ||
-      channels.size() != strides.size()) {
-    throw Error("weights file '" + path + "': inconsistent architecture metadata (samples, width, odd kernel, one stride per layer)");
+  // Each size within [1, 2^16]: products of a few stay far from int overflow, and a real network is
+  // far smaller (advplan's: 30 samples, 6 wide, 16 channels, kernel 5).
+  constexpr int limit = 1 << 16;
+  const auto in_range = [](int value) { return value >= 1 && value <= limit; };
+  bool sizes_ok = in_range(network.samples_) && in_range(network.width_) && in_range(kernel) && kernel % 2 == 1 &&
+                  !channels.empty() && channels.size() == strides.size() && channels.size() <= 64;
+  for (std::size_t i = 0; sizes_ok && i < channels.size(); ++i) sizes_ok = in_range(channels[i]) && in_range(strides[i]);
+  if (!sizes_ok) {
+    throw Error("weights file '" + path + "': inconsistent architecture metadata (samples, width, channels and strides in "
+                "[1, 65536], an odd kernel, one stride per layer)");
   }
   int in_channels = network.width_, length = network.samples_;
   for (std::size_t i = 0; i < channels.size(); ++i) {
