@@ -132,15 +132,26 @@ BAD_URDFS = [
     ("nan origin", robot(link("a"), link("b"), joint("j", "a", "b", '<origin xyz="nan 0 0"/><axis xyz="0 0 1"/>'
                                                    '<limit lower="-1" upper="1" effort="1" velocity="1"/>')),
      r"Malformed parent origin element for joint \[j\]"),
+    ("not UTF-8", robot(link("a\udcf5")), r"robot.urdf:1:30: not URDF text: byte 30 is not UTF-8"),
+    ("a NUL byte", robot(link("a")) + "\x00<robot/>", r"<urdf string>:1:\d+: not URDF text: a NUL byte"),
     ("empty", "", "malformed URDF XML"),
     ("garbage", "\x01garbage", "malformed URDF XML"),
 ]
 
 
 @pytest.mark.parametrize("name,xml,message", BAD_URDFS, ids=[b[0] for b in BAD_URDFS])
-def test_bad_urdfs(name: str, xml: str, message: str) -> None:
-    with pytest.raises(advplan.Error, match=message):
-        advplan.RobotModel.from_urdf_string(xml, base_directory="/tmp")
+def test_bad_urdfs(name: str, xml: str, message: str, tmp_path: Path) -> None:
+    path = tmp_path / "robot.urdf"  # through a file: the bytes exactly as written
+    path.write_bytes(xml.encode("utf-8", "surrogateescape"))
+    with pytest.raises(advplan.Error, match=message.replace("<urdf string>", str(path))):
+        advplan.RobotModel.from_urdf_file(str(path))
+
+
+def test_an_srdf_that_is_not_utf8_is_refused(tmp_path: Path) -> None:
+    srdf = tmp_path / "arm.srdf"
+    srdf.write_bytes(b'<robot name="human_arm">\n<group name="arm\xf5"/>\n</robot>\n')
+    with pytest.raises(advplan.Error, match=r"arm\.srdf:2:\d+: not SRDF text: byte \d+ is not UTF-8"):
+        advplan.RobotModel.from_urdf_file(str(advplan.data_dir() / "robots/human_arm/human_arm.urdf"), srdf=str(srdf))
 
 
 def test_motion_files_that_are_not_text(tmp_path: Path) -> None:

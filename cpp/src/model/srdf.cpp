@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "advplan/error.hpp"
+#include "model/xml_text.hpp"
 
 namespace advplan::detail {
 
@@ -34,6 +35,7 @@ std::string read_text_file(const std::string& path, const std::string& what) {
 }
 
 SrdfContents parse_srdf(const std::string& xml, const std::string& source) {
+  check_xml_text(xml, source, "SRDF");
   TiXmlDocument document;
   document.Parse(xml.c_str());
   if (document.Error()) {

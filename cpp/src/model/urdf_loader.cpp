@@ -14,6 +14,7 @@
 #include "advplan/error.hpp"
 #include "advplan/model/robot_model.hpp"
 #include "model/srdf.hpp"
+#include "model/xml_text.hpp"
 
 namespace advplan {
 
@@ -173,6 +174,7 @@ RobotModel UrdfLoader::load(const std::string& xml, const std::string& source, c
                             const std::string& default_base_directory) {
   // urdfdom's own parser drops the line of an XML syntax error; TinyXML keeps it.
   {
+    detail::check_xml_text(xml, source, "URDF");
     TiXmlDocument document;
     document.Parse(xml.c_str());
     if (document.Error()) {
