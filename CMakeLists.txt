@@ -94,6 +94,8 @@ if(ADVPLAN_BUILD_PYTHON)
   # SKBUILD_EDITABLE_SKIP (naming this build tree) keeps an editable install of advplan from
   # answering that import with a rebuild of the tree that is being built.
   set(ADVPLAN_STUB_STAGE ${CMAKE_CURRENT_BINARY_DIR}/stub_stage)
+  # A sanitized module cannot be imported without the sanitizer runtime preloaded: no stubs then.
+  if(NOT ADVPLAN_SANITIZE)
   add_custom_command(TARGET _core POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E make_directory ${ADVPLAN_STUB_STAGE}/advplan
     COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_core> ${ADVPLAN_STUB_STAGE}/advplan/
@@ -104,6 +106,7 @@ if(ADVPLAN_BUILD_PYTHON)
     COMMENT "Generating type stubs for advplan._core"
     VERBATIM)
   install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/stubs/advplan/_core DESTINATION advplan)
+  endif()
 endif()
 
 if(ADVPLAN_BUILD_TESTS)

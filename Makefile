@@ -9,11 +9,11 @@ BUILD_DIR := build/dev
 PIP := $(PY) -m pip --disable-pip-version-check -q
 DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
                     cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
-                    nbformat nbclient ipykernel "ray>=2.9"
+                    nbformat nbclient ipykernel "ray>=2.9" atheris
 
 MOCAP ?= ../shared/data/cmu-mocap
 
-.PHONY: demo human test test-cpp test-python bench setup system-deps clean
+.PHONY: demo human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
 # The main job: the invisible-sphere experiment, into runs/sphere (resumes an interrupted run;
 # delete runs/sphere to start over).
@@ -29,6 +29,17 @@ test: setup
 	cmake --build $(BUILD_DIR) --parallel
 	ctest --test-dir $(BUILD_DIR) --output-on-failure
 	$(PY) -m pytest -q
+	@tools/ensure-system-deps.sh clang-14
+	$(PY) tests/fuzz/run.py --smoke
+
+# The core, the extension and the C++ tests under ASan + UBSan, then ctest and pytest (≈ 10 min).
+test-sanitize: setup
+	tools/test-sanitize.sh
+
+# Every fuzz target for 1 M executions or 10 min (two at a time) → docs/results/fuzz.json (≈ 30 min).
+fuzz: setup
+	@tools/ensure-system-deps.sh clang-14
+	$(PY) tests/fuzz/run.py
 
 bench: setup
 	$(PY) benchmarks/core.py

@@ -6,6 +6,7 @@ packages=(
   libeigen3-dev libfcl-dev liburdfdom-dev libtinyxml-dev libassimp-dev libompl-dev
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libboost-program-options-dev
   nlohmann-json3-dev libnanoflann-dev libgtest-dev
+  "$@"  # extra packages a target needs (e.g. clang-14 for fuzzing)
 )
 missing=()
 for package in "${packages[@]}"; do

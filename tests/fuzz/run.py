@@ -13,6 +13,7 @@ and replayed first. Targets run two at a time (the machine's cores).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import re
@@ -47,6 +48,8 @@ HUMAN_ARM_SRDF = """<?xml version="1.0"?>
 
 
 def build() -> None:
+    # The virtual environment's cmake and ninja (pip packages) where the system has none.
+    os.environ["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"
     clang = shutil.which("clang++-14") or shutil.which("clang++")
     if clang is None:
         sys.exit("fuzzing needs Clang (libFuzzer): apt-get install clang-14")
@@ -124,14 +127,15 @@ def replay_regressions(target: str) -> int:
     return 0 if result.returncode == 0 else len(inputs)
 
 
-def fuzz(target: str, corpus: Path, runs: int, seconds: int) -> dict:
+def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int) -> dict:
     artifacts = BUILD / "artifacts" / target
-    artifacts.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(artifacts, ignore_errors=True)  # what an earlier run found is in regressions/ or fixed
+    artifacts.mkdir(parents=True)
     work = BUILD / "work" / target  # new inputs go here, the seeds stay as they are
     work.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     result = subprocess.run(command(target, str(work), str(corpus), f"-runs={runs}", f"-max_total_time={seconds}",
-                                    f"-max_len={MAX_LEN}", "-timeout=20", "-rss_limit_mb=4096", "-print_final_stats=1",
+                                    f"-max_len={MAX_LEN}", f"-seed={seed}", "-timeout=20", "-rss_limit_mb=4096", "-print_final_stats=1",
                                     f"-artifact_prefix={artifacts}/"),
                             capture_output=True, text=True, check=False)
     log = result.stdout + result.stderr
@@ -153,6 +157,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=1_000_000)
     parser.add_argument("--seconds", type=int, default=600)
     parser.add_argument("--targets", nargs="*", default=[*CPP_TARGETS, *PY_TARGETS])
+    parser.add_argument("--seed", type=int, default=1, help="libFuzzer's seed (the same seed, the same search)")
     args = parser.parse_args()
     if args.smoke:
         args.runs, args.seconds = 2000, 20
@@ -160,20 +165,27 @@ def main() -> int:
     corpora = seed_corpora()
     open_regressions = {t: replay_regressions(t) for t in args.targets}
     with ThreadPoolExecutor(max_workers=2) as pool:
-        rows = list(pool.map(lambda t: fuzz(t, corpora[t], args.runs, args.seconds), args.targets))
+        rows = list(pool.map(lambda t: fuzz(t, corpora[t], args.runs, args.seconds, args.seed), args.targets))
     for row in rows:
-        found = len(list((REGRESSIONS / row["target"]).glob("*"))) if (REGRESSIONS / row["target"]).is_dir() else 0
-        row["crashes_found"] = found + len(row["crash_inputs"])
+        kept = {p.name for p in (REGRESSIONS / row["target"]).glob("*")}
+        row["crashes_found"] = len(kept | set(row["crash_inputs"]))  # ever found: kept ones and new ones
         row["crashes_open"] = open_regressions[row["target"]] + len(row["crash_inputs"])
         print(f"{row['target']:12s} {row['engine']:9s} {row['executions']:>9,} executions {row['seconds']:>6.0f} s  "
               f"coverage {row['coverage_edges']:>5} edges  crashes found {row['crashes_found']}, open {row['crashes_open']}")
     failed = [r["target"] for r in rows if r["crashes_open"] or r["exit_code"] != 0]
     if not args.smoke:
-        payload = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                   "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
-                   "settings": {"runs": args.runs, "max_seconds": args.seconds, "max_len": MAX_LEN},
-                   "targets": rows}
+        # A run of some targets replaces their rows and keeps the others' (each row has its date).
         out = REPO / "docs" / "results" / "fuzz.json"
+        date = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        for row in rows:
+            row.update(date=date, settings={"runs": args.runs, "max_seconds": args.seconds, "max_len": MAX_LEN})
+        previous = json.loads(out.read_text()) if out.is_file() else {"targets": []}
+        kept = [{"date": previous.get("date"), "settings": previous.get("settings"), **r} for r in previous["targets"]]
+        merged = {r["target"]: r for r in kept} | {r["target"]: r for r in rows}
+        order = [*CPP_TARGETS, *PY_TARGETS]
+        payload = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
+                   "command": "make fuzz (python tests/fuzz/run.py)",
+                   "targets": sorted(merged.values(), key=lambda r: order.index(r["target"]))}
         write_json(out, payload)
         print(f"wrote {out}")
     if failed:

@@ -9,6 +9,11 @@ import advplan
 
 REPO = Path(__file__).resolve().parents[2]
 
+# tools/test-sanitize.sh sets this: the tests must then run against the sanitized build, never
+# silently against the regular one.
+if os.environ.get("ADVPLAN_EXPECT_SANITIZED") and "sanitize" not in advplan._core.__file__:
+    raise RuntimeError(f"ADVPLAN_EXPECT_SANITIZED is set but advplan._core was loaded from {advplan._core.__file__}")
+
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
