@@ -8,6 +8,7 @@ AMC files are read against the skeleton in ADVPLAN_FUZZ_ASF (CMU subject 09 by d
 
 from __future__ import annotations
 
+import inspect
 import os
 import sys
 import tempfile
@@ -15,8 +16,23 @@ from pathlib import Path
 
 import atheris
 
-with atheris.instrument_imports(include=["advplan.mocap", "advplan.human_motion"]):
-    from advplan import human_motion, mocap
+from advplan import human_motion, mocap
+
+
+def _instrument(module) -> None:
+    """Coverage instrumentation of every function and method the module defines (in place). Done
+    after import rather than with atheris.instrument_imports: an editable install wraps advplan's
+    loader, and atheris cannot instrument through the wrapper."""
+    for _, member in inspect.getmembers(module):
+        if inspect.isfunction(member) and member.__module__ == module.__name__:
+            atheris.instrument_func(member)
+        elif inspect.isclass(member) and member.__module__ == module.__name__:
+            for _, method in inspect.getmembers(member, inspect.isfunction):
+                atheris.instrument_func(method)
+
+
+_instrument(mocap)
+_instrument(human_motion)
 
 KIND = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in ("bvh", "asf", "amc") else "bvh"
 FILE = Path(tempfile.gettempdir()) / f"advplan-fuzz-{os.getpid()}.{KIND}"
