@@ -15,25 +15,13 @@ def main(argv: list[str] | None = None) -> int:
     maze.add_argument("--iterations", type=int, default=5000)
     maze.add_argument("--seed", type=int, default=1)
     sphere = commands.add_parser("sphere", help="the invisible-sphere experiment (Virga et al., Section IV-A)")
-    sphere.add_argument("--out", required=True, help="run folder (results.json, results.md, PNG, per-iteration data)")
-    sphere.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 3)")
-    sphere.add_argument("--quick", action="store_true", help="a few queries and small budgets (tests, CI)")
-    sphere.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
-    sphere.add_argument("--ray", metavar="ADDRESS", default=None,
-                        help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
+    _add_run_arguments(sphere, default_iterations=3, quick="a few queries and small budgets (tests, CI)")
     human = commands.add_parser("human", help="human-like arm motion from CMU motion capture (Virga et al., Section IV-B)")
     human.add_argument("--data", required=True, help="the CMU database folder (SS_TT.bvh, or SS_TT.amc beside SS.asf)")
-    human.add_argument("--out", required=True, help="run folder (results.json, results.md, PNG, per-iteration data)")
-    human.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 10)")
-    human.add_argument("--quick", action="store_true", help="one subject, a few queries, small budgets (tests, CI)")
-    human.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
-    human.add_argument("--ray", metavar="ADDRESS", default=None,
-                       help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
+    _add_run_arguments(human, default_iterations=10, quick="one subject, a few queries, small budgets (tests, CI)")
     args = parser.parse_args(argv)
-    if args.command == "sphere":
-        return _sphere(args)
-    if args.command == "human":
-        return _human(args)
+    if args.command in ("sphere", "human"):
+        return _experiment(args)
     if args.command == "demo":
         from advplan.demo import run
 
@@ -43,31 +31,35 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _sphere(args: argparse.Namespace) -> int:
-    from advplan.experiments.sphere import SphereExperiment, SphereSettings
+def _add_run_arguments(command: argparse.ArgumentParser, default_iterations: int, quick: str) -> None:
+    """What every experiment takes: its run folder, the iterations, quick settings, resume, Ray."""
+    command.add_argument("--out", required=True, help="run folder (results.json, results.md, PNG, per-iteration data)")
+    command.add_argument("--iterations", type=int, default=None,
+                         help=f"adversarial iterations after the naive one (default {default_iterations})")
+    command.add_argument("--quick", action="store_true", help=quick)
+    command.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
+    command.add_argument("--ray", metavar="ADDRESS", default=None,
+                         help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
 
-    settings = SphereSettings.quick() if args.quick else SphereSettings()
-    if args.iterations is not None:
-        settings.loop.iterations = args.iterations
-    summary = SphereExperiment(settings, args.out).run(resume=args.resume, ray_address=args.ray)
+
+def _experiment(args: argparse.Namespace) -> int:
+    """Runs `advplan sphere` or `advplan human` with the arguments of _add_run_arguments."""
     from pathlib import Path
 
-    print((Path(args.out) / "results.md").read_text())
-    print(f"wrote {args.out}/results.json, results.md, success.png ({summary['wall_time_s']:.1f} s)")
-    return 0
-
-
-def _human(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from advplan.experiments.human import HumanExperiment, HumanSettings
-
-    settings = HumanSettings.quick() if args.quick else HumanSettings()
+    if args.command == "sphere":
+        from advplan.experiments.sphere import SphereExperiment as Experiment
+        from advplan.experiments.sphere import SphereSettings as Settings
+        inputs, figures = (), "success.png, end_configurations.png"
+    else:
+        from advplan.experiments.human import HumanExperiment as Experiment
+        from advplan.experiments.human import HumanSettings as Settings
+        inputs, figures = (args.data,), "rmse.png, motions.png"
+    settings = Settings.quick() if args.quick else Settings()
     if args.iterations is not None:
         settings.loop.iterations = args.iterations
-    summary = HumanExperiment(settings, args.data, args.out).run(resume=args.resume, ray_address=args.ray)
+    summary = Experiment(settings, *inputs, args.out).run(resume=args.resume, ray_address=args.ray)
     print((Path(args.out) / "results.md").read_text())
-    print(f"wrote {args.out}/results.json, results.md, rmse.png, motions.png ({summary['wall_time_s']:.1f} s)")
+    print(f"wrote {args.out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
     return 0
 
 

@@ -18,7 +18,6 @@ import hashlib
 import json
 import os
 import re
-import tempfile
 from dataclasses import dataclass
 from itertools import pairwise
 from pathlib import Path
@@ -26,9 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from advplan import mocap
+from advplan.runs import load_paths_and_arrays, save_paths
 
 #: Bump when the extraction changes, so that old caches are not used.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 KEY_POINTS = ("shoulder", "elbow", "wrist")
 #: CMU thorax frame (X left, Y up, Z forward) → body frame (x forward, y left, z up).
 _CMU_TO_BODY = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -81,24 +81,17 @@ class ArmMotions:
                           [self.sources[i] for i in pick], self.settings)
 
     def save(self, path: Path) -> None:
-        lengths = np.array([len(p) for p in self.points], dtype=np.int64)
-        points = np.concatenate(self.points) if self.points else np.zeros((0, 3, 3))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as handle:
-            np.savez_compressed(handle, points=points, lengths=lengths, trials=np.array(self.trials, dtype=str),
-                                sides=np.array(self.sides, dtype=str), start_frames=np.array(self.start_frames, dtype=np.int64),
-                                frame_rates=np.array(self.frame_rates, dtype=float), sources=np.array(self.sources, dtype=str),
-                                settings=json.dumps(dataclasses.asdict(self.settings)))
-        os.replace(handle.name, path)
+        save_paths(path, self.points, trials=np.array(self.trials, dtype=str), sides=np.array(self.sides, dtype=str),
+                   start_frames=np.array(self.start_frames, dtype=np.int64),
+                   frame_rates=np.array(self.frame_rates, dtype=float), sources=np.array(self.sources, dtype=str),
+                   settings=np.array(json.dumps(dataclasses.asdict(self.settings))))
 
     @classmethod
     def load(cls, path: Path) -> ArmMotions:
-        with np.load(path, allow_pickle=False) as data:
-            offsets = np.concatenate([[0], np.cumsum(data["lengths"])])
-            points = [data["points"][offsets[i]:offsets[i + 1]] for i in range(len(data["lengths"]))]
-            return cls(points, [str(t) for t in data["trials"]], [str(s) for s in data["sides"]],
-                       [int(f) for f in data["start_frames"]], [float(r) for r in data["frame_rates"]],
-                       [str(s) for s in data["sources"]], MotionSettings(**json.loads(str(data["settings"]))))
+        points, data = load_paths_and_arrays(path)
+        return cls(points, [str(t) for t in data["trials"]], [str(s) for s in data["sides"]],
+                   [int(f) for f in data["start_frames"]], [float(r) for r in data["frame_rates"]],
+                   [str(s) for s in data["sources"]], MotionSettings(**json.loads(str(data["settings"]))))
 
 
 # ---------------------------------------------------------------- one trial → arms

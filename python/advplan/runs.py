@@ -69,18 +69,27 @@ def complete_iterations(run: Path) -> list[int]:
     return sorted(found)
 
 
-def save_paths(path: Path, paths: list[np.ndarray]) -> None:
-    """Paths of differing lengths in one npz (concatenated states and their lengths), atomically."""
+def save_paths(path: Path, paths: list[np.ndarray], **arrays: np.ndarray) -> None:
+    """Paths of differing lengths in one npz (concatenated states and their lengths), atomically;
+    `arrays` are stored beside them under their names."""
+    if {"states", "lengths"} & set(arrays):
+        raise ValueError("save_paths: 'states' and 'lengths' are the paths' own entries")
     lengths = np.array([len(p) for p in paths], dtype=np.int64)
     states = np.concatenate([np.asarray(p, dtype=float) for p in paths]) if paths else np.zeros((0, 0))
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as handle:
-        np.savez_compressed(handle, states=states, lengths=lengths)
+        np.savez_compressed(handle, states=states, lengths=lengths, **arrays)
     os.replace(handle.name, path)
 
 
 def load_paths(path: Path) -> list[np.ndarray]:
+    return load_paths_and_arrays(path)[0]
+
+
+def load_paths_and_arrays(path: Path) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
+    """What save_paths wrote: the paths, and the arrays stored beside them."""
     with np.load(path, allow_pickle=False) as data:
         states, lengths = data["states"], data["lengths"]
+        arrays = {name: data[name] for name in data.files if name not in ("states", "lengths")}
     offsets = np.concatenate([[0], np.cumsum(lengths)])
-    return [states[offsets[i]:offsets[i + 1]] for i in range(len(lengths))]
+    return [states[offsets[i]:offsets[i + 1]] for i in range(len(lengths))], arrays
