@@ -5,9 +5,12 @@ project(advplan VERSION 0.1.0 LANGUAGES CXX)
 
 option(ADVPLAN_BUILD_TESTS "Build the GoogleTest suite (tests/cpp)" ON)
 option(ADVPLAN_BUILD_PYTHON "Build the pybind11 extension advplan._core" ON)
-# advplan is built where it runs (pip builds it from source), so it may use that CPU's vector
-# units: the discriminator's forward pass and FK gain several times. Turn off for portable wheels.
-option(ADVPLAN_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
+# Portable by default: an x86-64-v2 baseline runs on any x86-64 machine of the last 15 years, and
+# one binary executes the same instructions on every CPU, so a seed gives the same plans and the
+# same numbers on an AMD and an Intel machine. -march=native (opt-in, local builds) lets the
+# compiler use that CPU's vector units: faster, but results may differ in the last bits between
+# machines, and a seeded run's tree with them.
+option(ADVPLAN_NATIVE "Optimise for the building machine's CPU (-march=native; results then depend on the CPU)" OFF)
 # `make test-sanitize`: the core, the extension and the C++ tests under ASan + UBSan.
 option(ADVPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 # `make fuzz`: libFuzzer targets for the file readers (tests/fuzz); needs Clang, implies the sanitizers.
@@ -24,7 +27,12 @@ endif()
 
 if(ADVPLAN_NATIVE)
   add_compile_options(-march=native)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-march=x86-64-v2 -mtune=generic)
 endif()
+# No fused multiply-adds the source did not ask for: contraction changes rounding with the
+# instruction set, and so a seeded result with the build.
+add_compile_options(-ffp-contract=off)
 if(ADVPLAN_SANITIZE OR ADVPLAN_BUILD_FUZZERS)
   # UBSan findings abort (no recover), so a clean run means none happened.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)

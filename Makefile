@@ -12,6 +12,8 @@ DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen
                     nbformat nbclient ipykernel "ray>=2.9" atheris
 
 MOCAP ?= ../shared/data/cmu-mocap
+# NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
+NATIVE ?= OFF
 
 .PHONY: demo human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
@@ -29,7 +31,7 @@ test: setup
 	cmake --build $(BUILD_DIR) --parallel
 	ctest --test-dir $(BUILD_DIR) --output-on-failure
 	$(PY) -m pytest -q
-	@tools/ensure-system-deps.sh clang-14
+	@tools/ensure-system-deps.sh fuzz
 	$(PY) tests/fuzz/run.py --smoke
 
 # The core, the extension and the C++ tests under ASan + UBSan, then ctest and pytest (≈ 10 min).
@@ -38,7 +40,7 @@ test-sanitize: setup
 
 # Every fuzz target for 1 M executions or 10 min (two at a time) → docs/results/fuzz.json (≈ 30 min).
 fuzz: setup
-	@tools/ensure-system-deps.sh clang-14
+	@tools/ensure-system-deps.sh fuzz
 	$(PY) tests/fuzz/run.py
 
 bench: setup
@@ -57,10 +59,15 @@ $(VENV)/.requirements: Makefile
 	@touch $@
 
 # Editable install, rebuilt on import, in the same build tree as the C++ tests.
-$(VENV)/.installed: $(VENV)/.requirements pyproject.toml CMakeLists.txt
+$(VENV)/.installed: $(VENV)/.requirements pyproject.toml CMakeLists.txt $(VENV)/.native-$(NATIVE)
 	PATH=$(abspath $(VENV))/bin:$$PATH $(PIP) install --no-build-isolation --no-deps \
 	  -Ceditable.rebuild=true -Ceditable.verbose=false -Cbuild-dir=$(BUILD_DIR) \
-	  -Ccmake.define.ADVPLAN_BUILD_TESTS=ON -e .
+	  -Ccmake.define.ADVPLAN_BUILD_TESTS=ON -Ccmake.define.ADVPLAN_NATIVE=$(NATIVE) -e .
+	@touch $@
+
+# A change of NATIVE reinstalls (the marker names the build the editable install was made with).
+$(VENV)/.native-$(NATIVE): $(VENV)/.requirements
+	@rm -f $(VENV)/.native-*
 	@touch $@
 
 clean:

@@ -13,11 +13,23 @@ import os
 import tempfile
 import time
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import torch
+
+# One seed must train one network on any x86-64 CPU, but the kernels PyTorch runs are picked by
+# the CPU and round differently: MKL takes other code paths on Intel and AMD processors, and
+# ATen's vectorised kernels differ between their generic and AVX2/AVX-512 builds (measured:
+# each changes the trained weights). Pinned before torch loads, unless the user set them:
+# MKL's conditional numerical reproducibility, and ATen's AVX2 kernels (which give the same bits
+# as its AVX-512 ones). oneDNN, whose kernels also depend on the vector width, is switched off
+# while training (see _reproducible_kernels).
+os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+
+import torch  # (after the kernel pins above)
 from safetensors import safe_open
 from safetensors.torch import save_file
 from torch import nn
@@ -93,6 +105,9 @@ class TrainingSettings:
     seed: int = 0
     architecture: Architecture = field(default_factory=Architecture)
     progress: bool = True
+    #: PyTorch's intra-op threads while training: fixed, since a thread count splits reductions
+    #: differently (one seed, one network on any machine).
+    threads: int = 1
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -127,6 +142,30 @@ def _check_encodings(name: str, x: np.ndarray, architecture: Architecture) -> np
     return x
 
 
+def kernel_report() -> dict[str, str | int]:
+    """What decides the bits of a trained network on this machine (recorded in run folders)."""
+    return {"torch": torch.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "mkl_cbwr": os.environ.get("MKL_CBWR", ""), "aten_cpu_capability": os.environ.get("ATEN_CPU_CAPABILITY", "")}
+
+
+@contextmanager
+def _reproducible_kernels(threads: int):
+    """Fixed thread count, deterministic algorithms and no oneDNN for the block; restores the
+    caller's settings afterwards."""
+    if threads < 1:
+        raise ValueError(f"TrainingSettings.threads must be ≥ 1, got {threads}")
+    saved = (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled(), torch.backends.mkldnn.enabled)
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True)
+    torch.backends.mkldnn.enabled = False
+    try:
+        yield
+    finally:
+        torch.set_num_threads(saved[0])
+        torch.use_deterministic_algorithms(saved[1])
+        torch.backends.mkldnn.enabled = saved[2]
+
+
 def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings | None = None,
                         ) -> tuple[Discriminator, list[dict]]:
     """Trains D on demonstrations (`real`, label 1) against planner motions (`fake`, label 0), both
@@ -134,6 +173,11 @@ def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSe
     a seeded random `validation_fraction` is held out. Returns the model and one dict per epoch
     (train_loss, val_loss, val_accuracy, val_auc, seconds)."""
     settings = settings or TrainingSettings()
+    with _reproducible_kernels(settings.threads):
+        return _train(real, fake, settings)
+
+
+def _train(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings) -> tuple[Discriminator, list[dict]]:
     a = settings.architecture
     real, fake = _check_encodings("real", real, a), _check_encodings("fake", fake, a)
     torch.manual_seed(settings.seed)

@@ -52,7 +52,8 @@ def build() -> None:
     os.environ["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"
     clang = shutil.which("clang++-14") or shutil.which("clang++")
     if clang is None:
-        sys.exit("fuzzing needs Clang (libFuzzer): apt-get install clang-14")
+        sys.exit("fuzzing needs Clang with its fuzzer runtime: tools/ensure-system-deps.sh fuzz "
+                 "(Debian packages clang-14 and libclang-rt-14-dev)")
     subprocess.run(["cmake", "-S", str(REPO), "-B", str(BUILD), "-G", "Ninja", f"-DCMAKE_CXX_COMPILER={clang}",
                     "-DCMAKE_BUILD_TYPE=RelWithDebInfo", "-DADVPLAN_BUILD_FUZZERS=ON", "-DADVPLAN_BUILD_PYTHON=OFF",
                     "-DADVPLAN_BUILD_TESTS=OFF", "-DADVPLAN_NATIVE=OFF"], check=True, stdout=subprocess.DEVNULL)

@@ -16,9 +16,9 @@ import pytest
 TIMING = ("seconds", "wall_time", "plan_s", "train_s", "_s")
 
 
-def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_cli(*args: str, timeout: float = 300, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "advplan.cli", *args], capture_output=True, text=True, timeout=timeout,
-                          check=True)
+                          check=True, env=env)
 
 
 def without_timings(iterations: list[dict]) -> list[dict]:
@@ -83,4 +83,28 @@ def test_ray_gives_the_same_results_as_local_threads(quick_run: Path, tmp_path: 
 
     for iteration in ("iteration_000", "iteration_001"):
         for a, b in zip(load_paths(tmp_path / "ray" / iteration / "paths.npz"), load_paths(quick_run / iteration / "paths.npz")):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_a_second_run_is_bit_identical_even_where_the_libraries_pick_other_kernels(quick_run: Path,
+                                                                                  tmp_path: Path) -> None:
+    """The same seed twice, the second time with MKL and oneDNN told to use other instruction sets
+    and another OpenMP thread count (what another CPU would make them do): the same numbers, the
+    same networks, the same paths, bit for bit."""
+    env = dict(os.environ, MKL_ENABLE_INSTRUCTIONS="SSE4_2", ONEDNN_MAX_CPU_ISA="SSE41", OMP_NUM_THREADS="2")
+    out = tmp_path / "again"
+    run_cli("sphere", "--quick", "--out", str(out), env=env)
+    again = json.loads((out / "results.json").read_text())["iterations"]
+    first = json.loads((quick_run / "results.json").read_text())["iterations"]
+    assert without_timings(again) == without_timings(first)
+    from safetensors.numpy import load_file
+
+    weights = "iteration_001/weights.safetensors"  # (the header's key order varies: compare the tensors)
+    a, b = load_file(out / weights), load_file(quick_run / weights)
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    from advplan.runs import load_paths
+
+    for iteration in ("iteration_000", "iteration_001"):
+        for a, b in zip(load_paths(out / iteration / "paths.npz"), load_paths(quick_run / iteration / "paths.npz"),
+                        strict=True):
             np.testing.assert_array_equal(a, b)

@@ -1,0 +1,61 @@
+"""The README's Python examples, taken from README.md itself (so they cannot drift), run in order in
+one namespace; then what their comments promise a newcomer is checked."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import advplan
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def readme_blocks() -> list[str]:
+    text = (REPO / "README.md").read_text()
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.MULTILINE | re.DOTALL)
+
+
+@pytest.fixture(scope="module")
+def namespace(tmp_path_factory) -> dict:
+    import os
+
+    blocks = readme_blocks()
+    assert len(blocks) >= 3, "README.md lost its Python examples"
+    folder = tmp_path_factory.mktemp("readme")
+    names: dict = {"__name__": "readme"}
+    here = Path.cwd()
+    os.chdir(folder)  # the examples write d.safetensors into the working directory
+    try:
+        for number, block in enumerate(blocks, start=1):
+            exec(compile(block, f"README.md python block {number}", "exec"), names)  # noqa: S102
+    finally:
+        os.chdir(here)
+    return names
+
+
+def test_the_first_steps_say_what_the_comments_say(namespace: dict) -> None:
+    assert not namespace["world"].is_valid(namespace["q"])  # "False: the forearm passes through the sphere"
+
+
+def test_the_first_plans_solve(namespace: dict) -> None:
+    result, baseline = namespace["result"], namespace["baseline"]
+    assert result.status == advplan.PlanStatus.exact and result.cost == pytest.approx(5.86, abs=0.01)
+    np.testing.assert_array_equal(result.path[0], namespace["start"])
+    assert baseline.status == advplan.PlanStatus.exact
+    assert not namespace["world"].is_motion_valid(namespace["start"], namespace["goal"], 0.01)  # a detour is needed
+
+
+def test_the_goal_set_is_full_and_valid(namespace: dict) -> None:
+    goals = namespace["goals"]
+    assert goals.shape == (20, 7)
+    assert namespace["world"].is_valid(goals).all()
+
+
+def test_the_learned_cost_plans(namespace: dict) -> None:
+    learned = namespace["learned"]
+    assert learned.status == advplan.PlanStatus.exact
+    assert np.isfinite(learned.cost) and len(namespace["real"]) > 0 and len(namespace["fake"]) > 0
