@@ -49,6 +49,17 @@ class LoopSettings:
     planner: dict[str, Any] = field(default_factory=lambda: {"max_iterations": 2000, "range": 0.5,
                                                               "resolution": 0.02})
     training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(progress=False))
+    #: The share of the fakes' weight kept on the naive (iteration 0) motions once later iterations
+    #: add theirs; the rest is split equally between those iterations. None: every planner motion
+    #: counts the same (the paper's loop), so once the planner moves like the demonstrations most
+    #: fakes look real and D forgets what the naive planner did wrong.
+    naive_fake_share: float | None = None
+    #: Train on the prefixes ending at every drawn state of a path (with an encoder that draws
+    #: edges, MotionEncoder.edge_step), not only at its nodes: the same motions, more samples.
+    every_state: bool = False
+    #: The planner's adversarial term is the mean φ of the last `ensemble` iterations' networks
+    #: (1: the newest alone), so one network's noise is not what the planner exploits.
+    ensemble: int = 1
     threads: int = 2
     seed: int = 0
 
@@ -63,31 +74,37 @@ Evaluation = Callable[[int, list[advplan.PlanResult], Callable[[Sequence[Query]]
                       dict[str, Any]]
 
 
-def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, network: advplan.DiscriminatorNetwork | None,
+def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, networks: Sequence[advplan.DiscriminatorNetwork],
               weight: float, phi: str) -> advplan.Cost:
-    """Path length, plus weight · φ(D(r(prefix))) once there is a discriminator."""
+    """Path length, plus weight · the mean of φ(D_k(r(prefix))) over the networks, if any."""
     length = advplan.JointPathLength(world.robot.dof)
-    if network is None:
+    if not networks:
         return length
-    return advplan.WeightedSumCost([(1.0, length), (weight, advplan.DiscriminatorCost(encoder, network, phi))])
+    return advplan.WeightedSumCost([(1.0, length)] + [(weight / len(networks), advplan.DiscriminatorCost(encoder, n, phi))
+                                                      for n in networks])
+
+
+def load_networks(blobs: Sequence[bytes]) -> list[advplan.DiscriminatorNetwork]:
+    """Networks from weight files' bytes (what travels to a Ray worker)."""
+    import tempfile
+
+    networks = []
+    for blob in blobs:
+        with tempfile.NamedTemporaryFile(suffix=".safetensors") as handle:
+            handle.write(blob)
+            handle.flush()
+            networks.append(advplan.DiscriminatorNetwork.load(handle.name))
+    return networks
 
 
 def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
-                normalisation: str, weights: bytes | None, weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
+                normalisation: str, edge_step: float, weights: list[bytes], weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
                 base_seed: int, indices: list[int], starts: list[np.ndarray], goals: list[np.ndarray]) -> list[advplan.PlanResult]:
     """Plans some queries in a Ray worker, rebuilding the scene and the cost there (the C++ objects do
     not travel). Query i gets derive_seed(base_seed, i), as in plan_many, so results match local runs."""
-    import tempfile
-
     world = world_factory()
-    encoder = advplan.MotionEncoder(world.robot, key_links, samples, normalisation)
-    network = None
-    if weights is not None:
-        with tempfile.NamedTemporaryFile(suffix=".safetensors") as handle:
-            handle.write(weights)
-            handle.flush()
-            network = advplan.DiscriminatorNetwork.load(handle.name)
-    cost = make_cost(world, encoder, network, weight, phi)
+    encoder = advplan.MotionEncoder(world.robot, key_links, samples, normalisation, edge_step)
+    cost = make_cost(world, encoder, load_networks(weights), weight, phi)
     results = []
     for index, start, goal_set in zip(indices, starts, goals):
         settings = advplan.RrtStarSettings(**planner)
@@ -119,7 +136,8 @@ class AdversarialLoop:
             raise ValueError(f"iterations must be ≥ 0, got {settings.iterations}")
         self.world, self.encoder, self.settings = world, encoder, settings
         self.queries = list(queries)
-        self.real = D.prefix_encodings(encoder, demonstrations, key_points=key_point_demonstrations)
+        self.real, self.real_groups = D.prefix_encodings(encoder, demonstrations, key_points=key_point_demonstrations,
+                                                         every_state=settings.every_state, groups=True)
         self.run_dir = Path(run)
         self.evaluate = evaluate
         self.progress = progress
@@ -127,16 +145,20 @@ class AdversarialLoop:
             raise ValueError("planning on Ray needs a world_factory: the workers rebuild the scene")
         self.ray_address, self.world_factory = ray_address, world_factory
         self.experiment = experiment or {}
-        self.extra_fakes = D.prefix_encodings(encoder, [p for p in extra_fakes if len(p) >= 2])
+        self.extra_fake_paths = [p for p in extra_fakes if len(p) >= 2]
+        if settings.naive_fake_share is not None and not 0 < settings.naive_fake_share < 1:
+            raise ValueError(f"naive_fake_share must lie in (0, 1) or be None, got {settings.naive_fake_share}")
+        if settings.ensemble < 1:
+            raise ValueError(f"ensemble must be ≥ 1, got {settings.ensemble}")
 
     # ---- planning ----
-    def plan(self, queries: Sequence[Query], weights: Path | None, iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
-        """Plans `queries` with path length, plus the discriminator in `weights` if given."""
+    def plan(self, queries: Sequence[Query], weights: Sequence[Path], iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
+        """Plans `queries` with path length, plus the mean φ of the discriminators in `weights`."""
         base_seed = advplan.derive_seed(self.settings.seed + salt, iteration)
         if self.ray_address is not None:
             return self._plan_on_ray(queries, weights, base_seed)
-        network = advplan.DiscriminatorNetwork.load(str(weights)) if weights is not None else None
-        cost = make_cost(self.world, self.encoder, network, self.settings.discriminator_weight, self.settings.phi)
+        networks = [advplan.DiscriminatorNetwork.load(str(w)) for w in weights]
+        cost = make_cost(self.world, self.encoder, networks, self.settings.discriminator_weight, self.settings.phi)
         problems = [advplan.PlanningProblem(self.world, q.start, q.goals, goal_tolerance=self.settings.goal_tolerance,
                                             cost=cost) for q in queries]
         settings = advplan.RrtStarSettings(**self.settings.planner)
@@ -153,7 +175,7 @@ class AdversarialLoop:
                 bar.update(len(problems[first:first + step]))
         return results
 
-    def _plan_on_ray(self, queries: Sequence[Query], weights: Path | None, base_seed: int) -> list[advplan.PlanResult]:
+    def _plan_on_ray(self, queries: Sequence[Query], weights: Sequence[Path], base_seed: int) -> list[advplan.PlanResult]:
         import ray
 
         if not ray.is_initialized():
@@ -161,20 +183,41 @@ class AdversarialLoop:
                      log_to_driver=False)
         remote = ray.remote(num_cpus=1)(_plan_chunk)
         chunks = max(1, min(len(queries), int(ray.available_resources().get("CPU", 1)) * 2))
-        blob = weights.read_bytes() if weights is not None else None
+        blobs = [w.read_bytes() for w in weights]
         futures = []
         for part in np.array_split(np.arange(len(queries)), chunks):
             indices = [int(i) for i in part]
             futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples,
-                                         self.encoder.normalisation, blob,
+                                         self.encoder.normalisation, self.encoder.edge_step, blobs,
                                          self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
                                          self.settings.goal_tolerance, base_seed, indices,
                                          [queries[i].start for i in indices], [queries[i].goals for i in indices]))
         return [result for chunk in ray.get(futures) for result in chunk]
 
-    def _fake(self, iterations: list[int]) -> np.ndarray:
-        paths = [p for i in iterations for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
-        return np.concatenate([D.prefix_encodings(self.encoder, paths), self.extra_fakes])
+    def _fake(self, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The fakes for training iteration's D: every earlier iteration's planner motions (and the
+        extra fakes, with the naive ones), their motion groups and weights (see naive_fake_share)."""
+        buckets = [[p for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
+                   for i in range(iteration)]
+        buckets[0] = buckets[0] + self.extra_fake_paths
+        share = self.settings.naive_fake_share
+        encodings, groups, weights = [], [], []
+        for i, paths in enumerate(buckets):
+            if not paths:
+                continue
+            x, g = D.prefix_encodings(self.encoder, paths, every_state=self.settings.every_state, groups=True)
+            encodings.append(x)
+            groups.append(g + sum(len(b) for b in buckets[:i]))
+            if share is None or len(buckets) == 1:
+                weights.append(np.ones(len(x)))
+            else:
+                weights.append(np.full(len(x), (share if i == 0 else (1 - share) / (len(buckets) - 1)) / len(x)))
+        return np.concatenate(encodings), np.concatenate(groups), np.concatenate(weights)
+
+    def weights_for(self, iteration: int) -> list[Path]:
+        """The weight files the planner's cost at `iteration` is made of (see ensemble)."""
+        first = max(1, iteration - self.settings.ensemble + 1)
+        return [self.run_dir / f"iteration_{i:03d}" / "weights.safetensors" for i in range(first, iteration)]
 
     # ---- the loop ----
     def run(self, resume: bool = False) -> list[dict[str, Any]]:
@@ -183,7 +226,7 @@ class AdversarialLoop:
         settings_file = self.run_dir / "settings.json"
         recorded = {"settings": self.settings.to_json(), "experiment": self.experiment, "version": advplan.__version__,
                     "queries": len(self.queries), "real_samples": len(self.real),
-                    "extra_fake_samples": len(self.extra_fakes)}
+                    "extra_fake_paths": len(self.extra_fake_paths)}
         done = complete_iterations(self.run_dir)
         if done and not resume:
             raise FileExistsError(f"{self.run_dir} already holds iterations {done}; resume, or choose another folder")
@@ -203,15 +246,17 @@ class AdversarialLoop:
         for iteration in bar:
             record: dict[str, Any] = {"iteration": iteration}
             with IterationFolder(self.run_dir, iteration) as folder:
-                weights = None
+                weights = self.weights_for(iteration)  # earlier iterations' networks, then this one's
                 if iteration > 0:
                     start = time.perf_counter()
-                    fake = self._fake(list(range(iteration)))
+                    fake, fake_groups, fake_weights = self._fake(iteration)
                     training = dataclasses.replace(self.settings.training, seed=self.settings.training.seed + iteration,
                                                    progress=self.progress)
-                    model, history = D.train_discriminator(self.real, fake, training)
-                    weights = D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
-                                                     phi=self.settings.phi, normalisation=self.encoder.normalisation)
+                    model, history = D.train_discriminator(self.real, fake, training, real_groups=self.real_groups,
+                                                           fake_groups=fake_groups, fake_weights=fake_weights)
+                    weights.append(D.export_discriminator(model, folder / "weights.safetensors", key_links=self.encoder.key_links,
+                                                          phi=self.settings.phi, normalisation=self.encoder.normalisation,
+                                                          edge_step=self.encoder.edge_step))
                     record.update(train_seconds=time.perf_counter() - start, real_samples=len(self.real),
                                   fake_samples=len(fake), **{k: v for k, v in history[-1].items() if k.startswith("val_")})
                 start = time.perf_counter()

@@ -15,7 +15,15 @@ def main(argv: list[str] | None = None) -> int:
     maze.add_argument("--iterations", type=int, default=5000)
     maze.add_argument("--seed", type=int, default=1)
     sphere = commands.add_parser("sphere", help="the invisible-sphere experiment (Virga et al., Section IV-A)")
-    _add_run_arguments(sphere, default_iterations=3, quick="a few queries and small budgets (tests, CI)")
+    _add_run_arguments(sphere, default_iterations=10, quick="a few queries and small budgets (tests, CI)")
+    sphere.add_argument("--seed", type=int, default=0, help="run seed: derives the scene's, planner's and training's")
+    sphere.add_argument("--seeds", type=int, default=1,
+                        help="runs with seeds SEED … SEED+N−1, each in OUT/<placement>/seed_<s>/, summarised as mean ± sd")
+    sphere.add_argument("--placement", action="append", default=None, metavar="NAME",
+                        help="a committed placement (default, lower); repeat for several (default: default)")
+    sphere.add_argument("--sphere", metavar="X,Y,Z,R", default=None, help="your own sphere: centre and radius (m, torso frame)")
+    sphere.add_argument("--goal-line", metavar="X1,Y1,Z1,X2,Y2,Z2", default=None,
+                        help="your own goal line, from (X1,Y1,Z1) to (X2,Y2,Z2) (m; with --sphere)")
     human = commands.add_parser("human", help="human-like arm motion from CMU motion capture (Virga et al., Section IV-B)")
     human.add_argument("--data", required=True, help="the CMU database folder (SS_TT.bvh, or SS_TT.amc beside SS.asf)")
     _add_run_arguments(human, default_iterations=10, quick="one subject, a few queries, small budgets (tests, CI)")
@@ -57,9 +65,58 @@ def _experiment(args: argparse.Namespace) -> int:
     settings = Settings.quick() if args.quick else Settings()
     if args.iterations is not None:
         settings.loop.iterations = args.iterations
+    if args.command == "sphere":
+        return _sphere(args, settings)
     summary = Experiment(settings, *inputs, args.out).run(resume=args.resume, ray_address=args.ray)
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
+    return 0
+
+
+def _numbers(text: str, count: int, option: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        raise SystemExit(f"advplan sphere: {option} takes {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _sphere(args: argparse.Namespace, settings) -> int:
+    """One run (one seed, one placement: OUT holds its iterations) or a study of several."""
+    import dataclasses
+    from pathlib import Path
+
+    from advplan.experiments import sphere
+
+    if (args.sphere is None) != (args.goal_line is None):
+        raise SystemExit("advplan sphere: --sphere and --goal-line go together")
+    placements = {}
+    for name in args.placement or ([] if args.sphere else ["default"]):
+        if name not in sphere.PLACEMENTS:
+            raise SystemExit(f"advplan sphere: unknown placement {name!r} (known: {', '.join(sphere.PLACEMENTS)})")
+        placements[name] = sphere.PLACEMENTS[name]
+    if args.sphere:
+        x, y, z, r = _numbers(args.sphere, 4, "--sphere")
+        line = _numbers(args.goal_line, 6, "--goal-line")
+        if not r > 0:
+            raise SystemExit(f"advplan sphere: the radius must be positive, got {r}")
+        placements["custom"] = sphere.Placement((x, y, z), r, line[:3], line[3:])
+    if args.seeds < 1:
+        raise SystemExit(f"advplan sphere: --seeds must be ≥ 1, got {args.seeds}")
+    seeds = list(range(args.seed, args.seed + args.seeds))
+    out = Path(args.out)
+    if len(placements) == 1 and len(seeds) == 1:
+        (placement,) = placements.values()
+        one = dataclasses.replace(settings, seed=seeds[0], **dataclasses.asdict(placement))
+        summary = sphere.SphereExperiment(one, out).run(resume=args.resume, ray_address=args.ray)
+        figures = "success.png, end_configurations.png"
+    else:
+        summary = sphere.run_study(settings, out, placements, seeds, resume=args.resume, ray_address=args.ray)
+        figures = "success.png, and one run folder per placement and seed"
+    print((out / "results.md").read_text())
+    print(f"wrote {out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
     return 0
 
 

@@ -105,6 +105,11 @@ class TrainingSettings:
     seed: int = 0
     architecture: Architecture = field(default_factory=Architecture)
     progress: bool = True
+    #: Passes over the data are added until at least this many gradient steps are made (a few
+    #: hundred prefixes at batch 256 would otherwise get a handful of updates).
+    min_steps: int = 0
+    weight_decay: float = 0.0
+    label_smoothing: float = 0.0
     #: PyTorch's intra-op threads while training: fixed, since a thread count splits reductions
     #: differently (one seed, one network on any machine).
     threads: int = 1
@@ -166,44 +171,72 @@ def _reproducible_kernels(threads: int):
         torch.backends.mkldnn.enabled = saved[2]
 
 
-def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings | None = None,
-                        ) -> tuple[Discriminator, list[dict]]:
+def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings | None = None, *,
+                        real_groups: np.ndarray | None = None, fake_groups: np.ndarray | None = None,
+                        fake_weights: np.ndarray | None = None) -> tuple[Discriminator, list[dict]]:
     """Trains D on demonstrations (`real`, label 1) against planner motions (`fake`, label 0), both
     encodings (N, samples, width) with their prefixes. The classes are weighted to count equally;
-    a seeded random `validation_fraction` is held out. Returns the model and one dict per epoch
-    (train_loss, val_loss, val_accuracy, val_auc, seconds)."""
+    `fake_weights` (N_fake,) weigh the fakes among themselves (e.g. to keep old planner motions in
+    play). A seeded random `validation_fraction` of the *motions* is held out: `real_groups` and
+    `fake_groups` name each sample's motion (prefix_groups gives them), so all prefixes of a motion
+    lie on one side; without them every sample is its own motion. Returns the model and one dict
+    per epoch (train_loss, val_loss, val_accuracy, val_auc, seconds)."""
     settings = settings or TrainingSettings()
-    with _reproducible_kernels(settings.threads):
-        return _train(real, fake, settings)
-
-
-def _train(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings) -> tuple[Discriminator, list[dict]]:
     a = settings.architecture
     real, fake = _check_encodings("real", real, a), _check_encodings("fake", fake, a)
+    groups = []
+    for name, samples, given in (("real_groups", real, real_groups), ("fake_groups", fake, fake_groups)):
+        given = np.arange(len(samples)) if given is None else np.asarray(given)
+        if given.shape != (len(samples),) or not np.issubdtype(given.dtype, np.integer):
+            raise ValueError(f"{name}: expected integers of shape ({len(samples)},), got {given.dtype} {given.shape}")
+        groups.append(given)
+    weights = np.ones(len(fake)) if fake_weights is None else np.asarray(fake_weights, dtype=float)
+    if weights.shape != (len(fake),) or not np.isfinite(weights).all() or (weights < 0).any() or weights.sum() <= 0:
+        raise ValueError(f"fake_weights: expected {len(fake)} finite weights ≥ 0 with a positive sum, got shape {weights.shape}")
+    with _reproducible_kernels(settings.threads):
+        return _train(real, fake, groups[0], groups[1], weights, settings)
+
+
+def _train(real: np.ndarray, fake: np.ndarray, real_groups: np.ndarray, fake_groups: np.ndarray,
+           fake_weights: np.ndarray, settings: TrainingSettings) -> tuple[Discriminator, list[dict]]:
+    a = settings.architecture
     torch.manual_seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     x = torch.from_numpy(np.concatenate([real, fake]))
     y = torch.cat([torch.ones(len(real)), torch.zeros(len(fake))])
-    # Each class carries half the total weight, whatever their sizes.
-    w = torch.cat([torch.full((len(real),), len(x) / (2 * len(real))), torch.full((len(fake),), len(x) / (2 * len(fake)))])
-    order = rng.permutation(len(x))
-    n_val = round(settings.validation_fraction * len(x))
-    val, train = torch.from_numpy(order[:n_val]), torch.from_numpy(order[n_val:])
+    # Each class carries half the total weight, whatever their sizes; fakes among themselves as asked.
+    fake_share = fake_weights / fake_weights.sum()
+    w = torch.from_numpy(np.concatenate([np.full(len(real), len(x) / (2 * len(real))), fake_share * len(x) / 2]).astype(np.float32))
+    # Validation by motion: a motion's prefixes are near-copies of each other.
+    real_ids, fake_ids = np.unique(real_groups, return_inverse=True)[1], np.unique(fake_groups, return_inverse=True)[1]
+    motion = np.concatenate([real_ids, real_ids.max(initial=-1) + 1 + fake_ids])
+    motions = rng.permutation(motion.max() + 1)
+    held = np.zeros(motion.max() + 1, bool)
+    held[motions[:round(settings.validation_fraction * len(motions))]] = True
+    val, train = torch.from_numpy(np.flatnonzero(held[motion])), torch.from_numpy(np.flatnonzero(~held[motion]))
+    n_val = len(val)
+    if len(train) == 0:
+        raise ValueError("train_discriminator: nothing left to train on after the validation split")
     model = Discriminator(a)
-    optimiser = torch.optim.Adam(model.parameters(), lr=settings.learning_rate)
+    optimiser = torch.optim.Adam(model.parameters(), lr=settings.learning_rate, weight_decay=settings.weight_decay)
     loss_fn = nn.BCEWithLogitsLoss(reduction="none")
+    # Label smoothing: targets 1 − ε and ε, so D stays uncertain where the classes overlap.
+    target = y * (1 - settings.label_smoothing) + (1 - y) * settings.label_smoothing
     generator = torch.Generator().manual_seed(settings.seed)
     history = []
     from tqdm.auto import tqdm
 
-    epochs = tqdm(range(settings.epochs), desc="training D", disable=not settings.progress, leave=False)
+    # Small data sets get more passes: at least min_steps gradient steps in all.
+    steps_per_epoch = -(-len(train) // settings.batch_size)
+    epochs_run = max(settings.epochs, -(-settings.min_steps // steps_per_epoch))
+    epochs = tqdm(range(epochs_run), desc="training D", disable=not settings.progress, leave=False)
     for epoch in epochs:
         start = time.perf_counter()
         model.train()
         total = 0.0
         for batch in train[torch.randperm(len(train), generator=generator)].split(settings.batch_size):
             optimiser.zero_grad()
-            loss = (loss_fn(model(x[batch]), y[batch]) * w[batch]).mean()
+            loss = (loss_fn(model(x[batch]), target[batch]) * w[batch]).mean()
             loss.backward()
             optimiser.step()
             total += loss.item() * len(batch)
@@ -223,16 +256,17 @@ def _train(real: np.ndarray, fake: np.ndarray, settings: TrainingSettings) -> tu
 
 
 def export_discriminator(model: Discriminator, path: str | Path, *, key_links: Sequence[str], phi: str = "neg_log",
-                         resampling: str = "direction_arc_length", normalisation: str = "none") -> Path:
+                         resampling: str = "direction_arc_length", normalisation: str = "none",
+                         edge_step: float = 0.0) -> Path:
     """Writes the weights and what the C++ side checks them against (architecture, samples, key
-    links, resampling rule, normalisation, φ) as one safetensors file, atomically."""
+    links, resampling rule, normalisation, edge step, φ) as one safetensors file, atomically."""
     if phi not in PHIS:
         raise ValueError(f"phi must be one of {PHIS}, got {phi!r}")
     a = model.architecture
     metadata = {"format": FORMAT, "version": "1", "samples": str(a.samples), "width": str(a.width),
                 "channels": json.dumps(list(a.channels)), "kernel": str(a.kernel), "strides": json.dumps(list(a.strides)),
                 "key_links": json.dumps(list(key_links)), "resampling": resampling,
-                "normalisation": normalisation, "phi": phi,
+                "normalisation": normalisation, "edge_step": repr(float(edge_step)), "phi": phi,
                 "multiply_adds": str(a.multiply_adds())}
     tensors = {name: t.detach().contiguous().to(torch.float32) for name, t in model.state_dict().items()}
     path = Path(path)
@@ -276,11 +310,18 @@ def load_discriminator(path: str | Path) -> tuple[Discriminator, dict[str, str]]
     return model, metadata
 
 
-def prefix_encodings(encoder, paths: Sequence[np.ndarray], *, key_points: bool = False) -> np.ndarray:
+def prefix_encodings(encoder, paths: Sequence[np.ndarray], *, key_points: bool = False, every_state: bool = False,
+                     groups: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Encodings of every prefix (2 … n states) of every path, stacked: (Σ (n_i − 1), samples, width).
-    Paths are joint-space (n, dof), or key-point paths (n, m, 3) with key_points=True."""
-    encode = encoder.encode_key_point_prefixes if key_points else encoder.encode_prefixes
-    parts = [encode(np.asarray(p, dtype=float)) for p in paths]
-    if not parts:
-        return np.zeros((0, encoder.samples, encoder.width))
-    return np.concatenate(parts)
+    Paths are joint-space (n, dof), drawn at the encoder's edge_step, or key-point paths (n, m, 3)
+    with key_points=True. every_state: also the prefixes that end between a joint-space path's
+    states, at every drawn state (more samples of the same motions). groups: also return each
+    sample's motion index (for train_discriminator's split by motion)."""
+    if key_points:
+        parts = [encoder.encode_key_point_prefixes(np.asarray(p, dtype=float)) for p in paths]
+    else:
+        parts = [encoder.encode_prefixes(np.asarray(p, dtype=float), every_state=every_state) for p in paths]
+    x = np.concatenate(parts) if parts else np.zeros((0, encoder.samples, encoder.width))
+    if not groups:
+        return x
+    return x, np.concatenate([np.full(len(part), i) for i, part in enumerate(parts)] or [np.zeros(0)]).astype(np.int64)

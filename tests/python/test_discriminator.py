@@ -223,3 +223,46 @@ def test_planner_learns_to_bulge_like_the_demonstrations(tmp_path: Path) -> None
         assert r.cost == pytest.approx(cost.evaluate_path(r.path), rel=1e-6)
     learned_bend = np.median([bend(r.path) for r in learned])
     assert learned_bend > naive_bend + 0.4, f"learned {learned_bend:.2f} vs naive {naive_bend:.2f}"
+
+
+def test_edges_are_drawn_at_the_step(arm) -> None:
+    encoder = advplan.MotionEncoder(arm, edge_step=0.1)
+    path = np.array([[0.0] * 7, [0.5, 0, 0, 0, 0, 0, 0], [0.5, 0.05, 0, 0, 0, 0, 0]])
+    drawn = encoder.drawn(path)
+    assert len(drawn) == 1 + 5 + 1  # 0.5 rad in 5 pieces, 0.05 rad in one
+    np.testing.assert_array_equal(drawn[[0, 5, 6]], path)
+    np.testing.assert_allclose(np.diff(drawn[:6, 0]), 0.1)
+    # r sees the arc the arm sweeps, not the chord between the states
+    assert not np.allclose(encoder.encode(path), advplan.MotionEncoder(arm).encode(path))
+    np.testing.assert_allclose(encoder.encode(path), advplan.MotionEncoder(arm).encode(drawn), atol=1e-12)
+    nodes = encoder.encode_prefixes(path)
+    assert nodes.shape == (2, 30, 6)
+    np.testing.assert_allclose(nodes[0], encoder.encode(path[:2]), atol=1e-12)
+    assert encoder.encode_prefixes(path, every_state=True).shape == (6, 30, 6)
+    x, groups = D.prefix_encodings(encoder, [path, path[:2]], every_state=True, groups=True)
+    assert len(x) == 6 + 5 and list(groups) == [0] * 6 + [1] * 5
+    with pytest.raises(ValueError, match="edge_step must be finite and ≥ 0"):
+        advplan.MotionEncoder(arm, edge_step=-0.1)
+
+
+def test_planner_cost_draws_edges_like_the_encoder(tmp_path: Path, arm) -> None:
+    """The planner's prefixes are drawn as the training data were: the cost a plan reports equals
+    φ(D(r(path))) computed from the encoder, and a network trained on other drawing is refused."""
+    encoder = advplan.MotionEncoder(arm, edge_step=0.05)
+    torch.manual_seed(0)
+    model = D.Discriminator()
+    weights = D.export_discriminator(model, tmp_path / "d.safetensors", key_links=encoder.key_links, edge_step=0.05)
+    network = advplan.DiscriminatorNetwork.load(str(weights))
+    term = advplan.DiscriminatorCost(encoder, network)
+    world = advplan.CollisionWorld(arm)
+    problem = advplan.PlanningProblem(world, np.zeros(7), np.array([0.6, 0.8, 0.2, 0.9, 0, 0, 0]),
+                                      cost=advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (1.0, term)]))
+    result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=500, range=0.5, resolution=0.05, seed=3)).solve(problem)
+    assert result.status == advplan.PlanStatus.exact
+    length = np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum()
+    with torch.no_grad():
+        logit = float(model(torch.as_tensor(encoder.encode(result.path)[None], dtype=torch.float32)))
+    assert result.cost == pytest.approx(length + float(torch.nn.functional.softplus(torch.tensor(-logit))), abs=1e-5)
+    with pytest.raises(ValueError, match="drawn at edge_step 0 rad, the encoder draws at 0.05 rad"):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(
+            str(D.export_discriminator(model, tmp_path / "old.safetensors", key_links=encoder.key_links))))

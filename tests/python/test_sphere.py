@@ -108,3 +108,42 @@ def test_a_second_run_is_bit_identical_even_where_the_libraries_pick_other_kerne
         for a, b in zip(load_paths(out / iteration / "paths.npz"), load_paths(quick_run / iteration / "paths.npz"),
                         strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_aggregate_gives_mean_and_sd_over_seeds() -> None:
+    from advplan.experiments.sphere import aggregate
+
+    runs = [[{"iteration": 0, "success_rate": 0.2}, {"iteration": 1, "success_rate": 0.6, "val_auc": 0.7}],
+            [{"iteration": 0, "success_rate": 0.4}, {"iteration": 1, "success_rate": 1.0, "val_auc": 0.9}]]
+    rows = aggregate(runs)
+    assert rows[0]["success_rate"] == pytest.approx(0.3) and rows[0]["success_rate_sd"] == pytest.approx(np.std([0.2, 0.4], ddof=1))
+    assert rows[1]["val_auc"] == pytest.approx(0.8) and rows[1]["success_rate_runs"] == [0.6, 1.0]
+    assert "val_auc" not in rows[0]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--sphere", "0.3,0,0.2,0.1"], "--sphere and --goal-line go together"),
+    (["--sphere", "0.3,0,0.2", "--goal-line", "0.5,0,0,0.5,0.1,0.1"], "--sphere takes 4 comma-separated numbers"),
+    (["--sphere", "0.3,0,0.2,-1", "--goal-line", "0.5,0,0,0.5,0.1,0.1"], "the radius must be positive"),
+    (["--placement", "nowhere"], "unknown placement 'nowhere'"),
+    (["--seeds", "0"], "--seeds must be ≥ 1"),
+])
+def test_sphere_command_line_refuses_bad_scenes(args: list[str], message: str, tmp_path: Path) -> None:
+    result = subprocess.run([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(tmp_path / "x"), *args],
+                            capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode != 0 and message in result.stderr
+
+
+def test_learning_beats_naive_planning_over_several_seeds(tmp_path: Path) -> None:
+    """The quick scene, three seeds, the loop's default remedies: the last iteration avoids the
+    invisible sphere more often than naive planning, on average over the seeds and in most seeds."""
+    from advplan.experiments.sphere import PLACEMENTS, SphereSettings, run_study
+
+    settings = SphereSettings.quick()
+    settings.loop.iterations = 2
+    study = run_study(settings, tmp_path / "study", {"default": PLACEMENTS["default"]}, [0, 1, 2], progress=False)
+    naive, learned = study["iterations"][0], study["iterations"][-1]
+    assert learned["success_rate"] > naive["success_rate"] + 0.1
+    assert sum(b > a for a, b in zip(naive["success_rate_runs"], learned["success_rate_runs"], strict=True)) >= 2
+    placement = json.loads((tmp_path / "study" / "results.json").read_text())["placements"][0]
+    assert placement["name"] == "default" and {"success_rate_sd", "heldout_success_rate_sd"} <= set(placement["iterations"][1])

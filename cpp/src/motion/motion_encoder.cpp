@@ -1,6 +1,7 @@
 #include "advplan/motion/motion_encoder.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -13,9 +14,13 @@ MotionEncoder::MotionEncoder(int num_key_points, int samples, Normalisation norm
 }
 
 MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples,
-                             Normalisation normalisation)
+                             Normalisation normalisation, double edge_step)
     : MotionEncoder(static_cast<int>(key_links.size()), samples, normalisation) {
   if (!robot) throw std::invalid_argument("MotionEncoder: robot is null");
+  if (!(edge_step >= 0) || !std::isfinite(edge_step)) {
+    throw std::invalid_argument("MotionEncoder: edge_step must be finite and ≥ 0 (radians), got " + std::to_string(edge_step));
+  }
+  edge_step_ = edge_step;
   robot_ = std::move(robot);
   key_link_names_ = key_links;
   for (const auto& link : key_links) key_links_.push_back(robot_->link_index(link));
@@ -43,6 +48,69 @@ Eigen::Matrix3d rotation_onto_z(const Eigen::Vector3d& u) {
 }  // namespace
 
 void MotionEncoder::key_points_of(const double* q, double* out) const { robot_->link_origins_unchecked(q, key_links_, out); }
+
+int MotionEncoder::edge_pieces(const double* a, const double* b) const {
+  if (edge_step_ <= 0) return 1;
+  const int dof = robot_->dof();
+  double squared = 0.0;
+  for (int j = 0; j < dof; ++j) squared += (b[j] - a[j]) * (b[j] - a[j]);
+  // Bounded so that a corrupt path cannot ask for billions of states.
+  return static_cast<int>(std::clamp(std::ceil(std::sqrt(squared) / edge_step_), 1.0, 1e6));
+}
+
+RowMatrixXd MotionEncoder::drawn(const Eigen::Ref<const RowMatrixXd>& path, std::vector<int>* node_rows) const {
+  if (!robot_) throw std::invalid_argument("MotionEncoder: this encoder takes key points, not joint-space paths (no robot)");
+  if (path.cols() != robot_->dof()) {
+    throw std::invalid_argument("path has " + std::to_string(path.cols()) + " columns, expected " + std::to_string(robot_->dof()));
+  }
+  if (!path.allFinite()) throw std::invalid_argument("path contains NaN or infinity");
+  const RowMatrixXd nodes = path;
+  std::vector<int> pieces;
+  long long rows = nodes.rows() > 0 ? 1 : 0;
+  for (Eigen::Index i = 0; i + 1 < nodes.rows(); ++i) {
+    pieces.push_back(edge_pieces(nodes.row(i).data(), nodes.row(i + 1).data()));
+    rows += pieces.back();
+  }
+  if (rows > 10'000'000) throw std::invalid_argument("path drawn at edge_step " + std::to_string(edge_step_) + " would have " + std::to_string(rows) + " states");
+  RowMatrixXd out(rows, nodes.cols());
+  if (node_rows) node_rows->assign(1, 0);
+  Eigen::Index row = 0;
+  if (nodes.rows() > 0) out.row(row++) = nodes.row(0);
+  for (Eigen::Index i = 0; i + 1 < nodes.rows(); ++i) {
+    for (int k = 1; k <= pieces[i]; ++k) {
+      out.row(row++) = k == pieces[i] ? nodes.row(i + 1).eval()
+                                      : (nodes.row(i) + (static_cast<double>(k) / pieces[i]) * (nodes.row(i + 1) - nodes.row(i))).eval();
+    }
+    if (node_rows) node_rows->push_back(static_cast<int>(row - 1));
+  }
+  return out;
+}
+
+int MotionEncoder::drawn_key_points(const double* states, const double* node_points, int n, std::vector<double>& out) const {
+  const int dof = robot_->dof();
+  const int stride = 3 * num_key_points_;
+  int rows = n > 0 ? 1 : 0;
+  for (int i = 0; i + 1 < n; ++i) rows += edge_pieces(states + i * dof, states + (i + 1) * dof);
+  out.resize(static_cast<std::size_t>(rows) * stride);
+  if (n == 0) return 0;
+  thread_local std::vector<double> q;
+  q.resize(dof);
+  std::copy(node_points, node_points + stride, out.begin());
+  int row = 1;
+  for (int i = 0; i + 1 < n; ++i) {
+    const double* a = states + i * dof;
+    const double* b = a + dof;
+    const int pieces = edge_pieces(a, b);
+    for (int k = 1; k < pieces; ++k, ++row) {
+      const double t = static_cast<double>(k) / pieces;
+      for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
+      key_points_of(q.data(), out.data() + static_cast<std::size_t>(row) * stride);
+    }
+    std::copy(node_points + (i + 1) * stride, node_points + (i + 2) * stride, out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
+    ++row;
+  }
+  return rows;
+}
 
 RowMatrixXd MotionEncoder::key_points(const Eigen::Ref<const RowMatrixXd>& path) const {
   if (!robot_) throw std::invalid_argument("MotionEncoder: this encoder takes key points, not joint-space paths (no robot)");
@@ -145,7 +213,7 @@ RowMatrixXd MotionEncoder::encode_key_points(const Eigen::Ref<const RowMatrixXd>
 
 RowMatrixXd MotionEncoder::encode(const Eigen::Ref<const RowMatrixXd>& path) const {
   if (path.rows() < 2) throw std::invalid_argument("a motion needs at least 2 states, got " + std::to_string(path.rows()));
-  return encode_key_points(key_points(path));
+  return encode_key_points(key_points(drawn(path)));
 }
 
 }  // namespace advplan

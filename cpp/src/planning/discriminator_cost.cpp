@@ -1,10 +1,22 @@
 #include "advplan/planning/discriminator_cost.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <stdexcept>
 
 namespace advplan {
+
+namespace {
+
+std::string step_text(double step) {
+  std::ostringstream text;
+  text << step << " rad";
+  return text.str();
+}
+
+}  // namespace
 
 DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
                                      std::shared_ptr<const DiscriminatorNetwork> network, Phi phi)
@@ -29,6 +41,20 @@ DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encode
   if (trained_normalisation != MotionEncoder::normalisation_name(encoder_->normalisation())) {
     throw std::invalid_argument("DiscriminatorCost: the network was trained with normalisation '" + trained_normalisation +
                                 "', the encoder uses '" + MotionEncoder::normalisation_name(encoder_->normalisation()) + "'");
+  }
+  // Files written before edges were drawn carry no entry: they saw the states as given.
+  const auto step = meta.find("edge_step");
+  double trained_step = 0.0;
+  if (step != meta.end()) {
+    char* end = nullptr;
+    trained_step = std::strtod(step->second.c_str(), &end);
+    if (step->second.empty() || *end != '\0' || !std::isfinite(trained_step) || trained_step < 0) {
+      throw std::invalid_argument("DiscriminatorCost: metadata 'edge_step' is not a number ≥ 0: '" + step->second + "'");
+    }
+  }
+  if (trained_step != encoder_->edge_step()) {
+    throw std::invalid_argument("DiscriminatorCost: the network was trained on motions drawn at edge_step " + step_text(trained_step) +
+                                ", the encoder draws at " + step_text(encoder_->edge_step()));
   }
   const auto links = meta.find("key_links");
   if (links != meta.end()) {
@@ -58,6 +84,7 @@ void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
   thread_local std::vector<float> inputs;
   thread_local std::vector<float> logits;
   thread_local std::vector<int> scored;
+  thread_local std::vector<double> drawn;
   scored.clear();
   inputs.resize(static_cast<std::size_t>(n) * per_input);
   for (int i = 0; i < n; ++i) {
@@ -65,7 +92,13 @@ void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
       out[i] = 0.0;
       continue;
     }
-    encoder_->encode_key_points(batch.feature(i, 0), batch.length(i), inputs.data() + scored.size() * per_input);
+    float* input = inputs.data() + scored.size() * per_input;
+    if (encoder_->edge_step() > 0) {  // the motion along the edges, as the training data saw it
+      const int rows = encoder_->drawn_key_points(batch.state(i, 0), batch.feature(i, 0), batch.length(i), drawn);
+      encoder_->encode_key_points(drawn.data(), rows, input);
+    } else {
+      encoder_->encode_key_points(batch.feature(i, 0), batch.length(i), input);
+    }
     scored.push_back(i);
   }
   logits.resize(scored.size());

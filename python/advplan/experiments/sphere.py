@@ -35,14 +35,23 @@ class SphereSettings:
     #: Goal hand positions: evenly spaced on the segment line_start → line_end (torso frame, m).
     line_start: tuple[float, float, float] = (0.50, -0.45, 0.12)
     line_end: tuple[float, float, float] = (0.50, -0.05, 0.40)
-    starts: int = 10
-    goals: int = 21
+    starts: int = 6
+    goals: int = 11
     heldout_starts: int = 3
+    #: Held-out goal positions: drawn uniformly in the box around the goal line widened by
+    #: heldout_spread (m) on every side, so most lie off the line the training goals are on.
     heldout_goals: int = 5
+    heldout_spread: float = 0.06
     goal_set_size: int = 8
     check_resolution: float = 0.01
+    #: r draws every edge at this joint-space step (rad) before encoding (MotionEncoder.edge_step).
+    edge_step: float = 0.0
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
-        iterations=3, discriminator_weight=5.0,
+        iterations=10, discriminator_weight=5.0,
+        # Chosen on the default placement's training queries (README, "Iterations that hold"):
+        # half the fakes' weight stays on the naive motions, the cost averages the last three
+        # networks, and D gets at least 300 gradient steps however few the prefixes.
+        naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
@@ -52,9 +61,9 @@ class SphereSettings:
     @classmethod
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0,
+        loop = LoopSettings(iterations=1, discriminator_weight=5.0, naive_fake_share=0.5, ensemble=3,
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
-                            training=D.TrainingSettings(epochs=2, progress=False))
+                            training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=2, goal_set_size=4, check_resolution=0.02,
                    loop=loop)
 
@@ -88,10 +97,16 @@ class SphereExperiment:
                 found.append(q)
         return found
 
-    def goal_positions(self, count: int, offset: float = 0.0) -> np.ndarray:
+    def goal_positions(self, count: int) -> np.ndarray:
         a, b = np.array(self.settings.line_start), np.array(self.settings.line_end)
         t = np.linspace(0, 1, count)[:, None] if count > 1 else np.array([[0.5]])
-        return a + t * (b - a) + np.array([offset, 0.0, 0.0])
+        return a + t * (b - a)
+
+    def heldout_positions(self, count: int, seed: int) -> np.ndarray:
+        """Uniform in the goal line's bounding box widened by heldout_spread: off the line."""
+        a, b = np.array(self.settings.line_start), np.array(self.settings.line_end)
+        low, high = np.minimum(a, b) - self.settings.heldout_spread, np.maximum(a, b) + self.settings.heldout_spread
+        return np.random.default_rng(seed).uniform(low, high, (count, 3))
 
     def goal_set(self, position: np.ndarray, seed: int) -> np.ndarray:
         """Hand at `position` (any orientation): shoulder_2 spread over its range, IK for the rest,
@@ -118,36 +133,40 @@ class SphereExperiment:
         wall = time.perf_counter()
         stages: dict[str, float] = {}
         t = time.perf_counter()
-        train_queries = self.queries(self.starts(s.starts, s.seed), self.goal_positions(s.goals), s.seed)
-        heldout = self.queries(self.starts(s.heldout_starts, s.seed + 1000),
-                               self.goal_positions(s.heldout_goals, offset=0.03), s.seed + 2000)
+        # One run seed derives every other: the scene's, the planner's and the training's.
+        scene_seed = advplan.derive_seed(s.seed, 0) % 2**31
+        train_queries = self.queries(self.starts(s.starts, scene_seed), self.goal_positions(s.goals), scene_seed)
+        heldout = self.queries(self.starts(s.heldout_starts, scene_seed + 1000),
+                               self.heldout_positions(s.heldout_goals, scene_seed + 3000), scene_seed + 2000)
+        loop_settings = dataclasses.replace(
+            s.loop, seed=advplan.derive_seed(s.seed, 1) % 2**31,
+            training=dataclasses.replace(s.loop.training, seed=advplan.derive_seed(s.seed, 2) % 2**31))
         stages["scene_s"] = time.perf_counter() - t
 
         t = time.perf_counter()
         if not resume and complete_iterations(self.run_dir):  # before writing anything into a finished run
             raise FileExistsError(f"{self.run_dir} already holds iterations; resume, or choose another folder")
-        demonstrations_file = self.run_dir / "demonstrations.npz"
-        if resume and demonstrations_file.is_file():  # planned before the interruption
-            demonstrations = load_paths(demonstrations_file)
-        else:
-            planner = advplan.RrtStarSettings(**s.loop.planner)
-            planner.seed = advplan.derive_seed(s.seed, 999)
-            demos = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals,
-                                                               goal_tolerance=s.loop.goal_tolerance)
-                                       for q in train_queries], planner, threads=s.loop.threads)
-            demonstrations = [r.path for r in demos if r.status == advplan.PlanStatus.exact]
-            save_paths(demonstrations_file, demonstrations)
+        demonstrations = self.demonstrations("demonstrations.npz", train_queries, advplan.derive_seed(s.seed, 3), resume)
+        # Unseen real motions for the held-out queries: what D's held-out AUC compares planner motions with.
+        heldout_demonstrations = self.demonstrations("heldout_demonstrations.npz", heldout, advplan.derive_seed(s.seed, 4),
+                                                     resume)
         stages["demonstrations_s"] = time.perf_counter() - t
 
-        encoder = advplan.MotionEncoder(self.arm)
+        encoder = advplan.MotionEncoder(self.arm, edge_step=s.edge_step)
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             held = plan(heldout)
-            return {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
-                    "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
-                    "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
+            record = {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
+                      "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
+                      "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
+            weights = folder / "weights.safetensors"
+            if weights.is_file():  # this iteration's D: unseen demonstrations vs. the planner's held-out motions
+                planned = [r.path for r in held if len(r.path) >= 2]
+                record["d_heldout_auc"] = heldout_auc(advplan.DiscriminatorNetwork.load(str(weights)), encoder,
+                                                      heldout_demonstrations, planned)
+            return record
 
-        loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
+        loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, loop_settings, self.run_dir, evaluate,
                                progress=progress, ray_address=ray_address, world_factory=free_world,
                                experiment=dataclasses.asdict(s))
         iterations = loop.run(resume=resume)
@@ -162,6 +181,20 @@ class SphereExperiment:
         plot_success(summary, self.run_dir / "success.png")
         self.plot_end_configurations(train_queries, self.run_dir / "end_configurations.png")
         return summary
+
+    def demonstrations(self, name: str, queries: list[Query], seed: int, resume: bool) -> list[np.ndarray]:
+        """Paths planned *with* the sphere (kept in the run folder: a resumed run loads them)."""
+        s = self.settings
+        file = self.run_dir / name
+        if resume and file.is_file():
+            return load_paths(file)
+        planner = advplan.RrtStarSettings(**s.loop.planner)
+        planner.seed = seed
+        results = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals, goal_tolerance=s.loop.goal_tolerance)
+                                     for q in queries], planner, threads=s.loop.threads)
+        paths = [r.path for r in results if r.status == advplan.PlanStatus.exact]
+        save_paths(file, paths)
+        return paths
 
     def plot_end_configurations(self, queries: list[Query], out: Path) -> None:
         """Top view like the paper's Figure 3: the sphere, and the arm at the middle of each plan,
@@ -202,6 +235,15 @@ class SphereExperiment:
         plt.close(figure)
 
 
+def heldout_auc(network: advplan.DiscriminatorNetwork, encoder: advplan.MotionEncoder, real: list[np.ndarray],
+                planned: list[np.ndarray]) -> float:
+    """D's ROC AUC on whole motions: unseen demonstrations (positive) vs. planner motions."""
+    if not real or not planned:
+        return float("nan")
+    x = np.stack([encoder.encode(p) for p in [*real, *planned]]).astype(np.float32)
+    return D.roc_auc(network.forward(x), np.r_[np.ones(len(real)), np.zeros(len(planned))])
+
+
 def table(summary: dict[str, Any]) -> str:
     lines = ["| iteration | success (ours) | held-out success | success (paper) | mean path length | D val. accuracy | plan s | train s |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -234,6 +276,141 @@ def plot_success(summary: dict[str, Any], out: Path) -> None:
     axis.set_ylabel("success rate (sphere avoided)")
     axis.set_ylim(0, 1.05)
     axis.legend(fontsize=8)
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+
+
+# ---- several seeds and placements ----
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the sphere and the goal line are (torso frame, metres)."""
+
+    sphere_centre: tuple[float, float, float]
+    sphere_radius: float
+    line_start: tuple[float, float, float]
+    line_end: tuple[float, float, float]
+
+    @classmethod
+    def of(cls, settings: SphereSettings) -> Placement:
+        return cls(settings.sphere_centre, settings.sphere_radius, settings.line_start, settings.line_end)
+
+
+#: The committed placements. "default" is the one settings are chosen on; "lower" (a smaller
+#: sphere, lower and further to the right, the goal line moved with it) was fixed before any
+#: learning ran on it, from naive planning alone (it had to stand in the naive paths' way), and
+#: is only reported.
+PLACEMENTS = {
+    "default": Placement.of(SphereSettings()),
+    "lower": Placement((0.22, -0.32, 0.02), 0.10, (0.45, -0.55, 0.0), (0.45, -0.15, 0.25)),
+}
+#: What run_study aggregates per iteration: mean and sd over the seeds.
+STUDY_FIGURES = ("success_rate", "heldout_success_rate", "d_heldout_auc", "val_auc", "mean_path_length")
+
+
+def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, Placement], seeds: list[int], *,
+              resume: bool = False, progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
+    """The experiment for every placement and seed, each in out/<placement>/seed_<seed>/ (resumable
+    on its own); out/results.json holds each placement's iterations as mean and sd over the seeds
+    (the top-level `iterations` are the first placement's), results.md and success.png show them."""
+    out = Path(out)
+    if not placements or not seeds:
+        raise ValueError("run_study: needs at least one placement and one seed")
+    wall = time.perf_counter()
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for name, placement in placements.items():
+        for seed in seeds:
+            one = dataclasses.replace(settings, seed=seed, **dataclasses.asdict(placement))
+            run_dir = out / name / f"seed_{seed}"
+            if resume and (run_dir / "results.json").is_file() and _finished(run_dir, one):
+                summary = __import__("json").loads((run_dir / "results.json").read_text())
+            else:
+                summary = SphereExperiment(one, run_dir).run(resume=resume, progress=progress, ray_address=ray_address)
+            runs.setdefault(name, []).append(summary)
+    study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
+             "kernels": D.kernel_report(), "wall_time_s": time.perf_counter() - wall, "placements": []}
+    for name, summaries in runs.items():
+        study["placements"].append({"name": name, **dataclasses.asdict(placements[name]),
+                                    "training_queries": summaries[0]["training_queries"],
+                                    "heldout_queries": summaries[0]["heldout_queries"],
+                                    "iterations": aggregate([s["iterations"] for s in summaries])})
+    study["iterations"] = study["placements"][0]["iterations"]
+    write_json(out / "results.json", study)
+    write_text(out / "results.md", study_table(study))
+    plot_study(study, out / "success.png")
+    return study
+
+
+def _finished(run_dir: Path, settings: SphereSettings) -> bool:
+    return len(complete_iterations(run_dir)) == settings.loop.iterations + 1
+
+
+def aggregate(runs: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Per iteration: the mean of every figure over the runs, and its sd (ddof 1) as <figure>_sd."""
+    iterations = []
+    for records in zip(*runs, strict=True):
+        row: dict[str, Any] = {"iteration": records[0]["iteration"]}
+        for figure in STUDY_FIGURES:
+            values = [r[figure] for r in records if figure in r]
+            if values:
+                row[figure] = float(np.mean(values))
+                row[f"{figure}_sd"] = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+                row[f"{figure}_runs"] = [float(v) for v in values]
+        iterations.append(row)
+    return iterations
+
+
+def study_table(study: dict[str, Any]) -> str:
+    def cell(row: dict[str, Any], figure: str, percent: bool = True) -> str:
+        if figure not in row:
+            return "–"
+        scale, unit = (100, " %") if percent else (1, "")
+        return f"{scale * row[figure]:.1f} ± {scale * row[figure + '_sd']:.1f}{unit}" if percent else \
+            f"{row[figure]:.2f} ± {row[figure + '_sd']:.2f}"
+
+    lines = [f"Seeds {study['seeds']}; mean ± sd over the seeds; wall time {study['wall_time_s']:.0f} s.", ""]
+    for placement in study["placements"]:
+        heading = (f"### {placement['name']}: sphere r {placement['sphere_radius']} m at {tuple(placement['sphere_centre'])}, "
+                   f"goal line {tuple(placement['line_start'])} → {tuple(placement['line_end'])}; "
+                   f"{placement['training_queries']} training queries, {placement['heldout_queries']} held-out")
+        lines += [heading, "",
+                  "| iteration | success | held-out success | paper (Table I) | D held-out AUC | D val. AUC | path length (rad) |",
+                  "|---:|---:|---:|---:|---:|---:|---:|"]
+        for row in placement["iterations"]:
+            i = row["iteration"]
+            paper = f"{PAPER_SUCCESS[i]:.2%}" if i < len(PAPER_SUCCESS) else "–"
+            lines.append(f"| {i}{' (naive)' if i == 0 else ''} | {cell(row, 'success_rate')} | "
+                         f"{cell(row, 'heldout_success_rate')} | {paper} | {cell(row, 'd_heldout_auc', False)} | "
+                         f"{cell(row, 'val_auc', False)} | {cell(row, 'mean_path_length', False)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_study(study: dict[str, Any], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    placements = study["placements"]
+    figure, axes = plt.subplots(1, len(placements), figsize=(5 * len(placements), 3.6), sharey=True, squeeze=False)
+    for axis, placement in zip(axes[0], placements):
+        rows = placement["iterations"]
+        its = np.array([r["iteration"] for r in rows])
+        for figure_name, style, label in (("success_rate", "o-", "training queries"), ("heldout_success_rate", "s--", "held-out")):
+            mean = np.array([r[figure_name] for r in rows])
+            sd = np.array([r[figure_name + "_sd"] for r in rows])
+            axis.plot(its, mean, style, label=f"advplan, {label}")
+            axis.fill_between(its, mean - sd, mean + sd, alpha=0.2)
+        axis.plot(range(len(PAPER_SUCCESS)), PAPER_SUCCESS, "k^:", label="Virga et al., Table I")
+        axis.set_xticks(its)
+        axis.set_xlabel("iteration (0 = naive)")
+        axis.set_title(f"{placement['name']} placement, {len(study['seeds'])} seeds (mean ± sd)", fontsize=9)
+        axis.set_ylim(0, 1.05)
+    axes[0][0].set_ylabel("success rate (sphere avoided)")
+    axes[0][0].legend(fontsize=8, loc="lower right")
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)

@@ -24,6 +24,13 @@ namespace advplan {
 /// the rest of r), its mean is taken over the K resampled states, and the rotation is the smallest
 /// one taking it to +Z. Applied inside r, it treats demonstrations and every planner prefix alike.
 ///
+/// What r sees of a joint-space path is the motion the arm makes, not only its states: with an
+/// edge step (radians, joint-space norm) every edge longer than it is drawn as equal pieces no
+/// longer than it, and the key points of the drawn states are encoded. A planner path is a few
+/// states 0.2–0.5 rad apart joined by straight joint-space edges, along which the elbow and hand
+/// sweep arcs; drawn, a detour around an obstacle and a cut through it look different even when
+/// their nodes nearly coincide. Planner prefixes in DiscriminatorCost are drawn by the same rule.
+///
 /// Degenerate input is handled explicitly: fewer than two states is an error; a motion whose
 /// directions never change (zero arc length) gives K copies of its first state; a segment of zero
 /// length (coincident key points) gets the zero vector as its direction.
@@ -34,8 +41,9 @@ class MotionEncoder {
   /// For key-point sequences given directly (motion capture): m key points per state.
   MotionEncoder(int num_key_points, int samples, Normalisation normalisation = Normalisation::None);
   /// For joint-space paths of a robot: key points are the origins of `key_links` (forward kinematics).
+  /// edge_step: 0 encodes the states as given; > 0 draws every edge at that step first (radians).
   MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples,
-                Normalisation normalisation = Normalisation::None);
+                Normalisation normalisation = Normalisation::None, double edge_step = 0.0);
 
   int samples() const { return samples_; }
   int num_key_points() const { return num_key_points_; }
@@ -45,6 +53,16 @@ class MotionEncoder {
   const std::shared_ptr<const RobotModel>& robot() const { return robot_; }
   static constexpr const char* resampling_rule() { return "direction_arc_length"; }
   Normalisation normalisation() const { return normalisation_; }
+  /// Joint-space step at which edges are drawn (radians); 0: states as given.
+  double edge_step() const { return edge_step_; }
+  /// Pieces edge a → b is drawn as: ⌈‖b − a‖ / edge_step⌉ (at least 1; 1 without an edge step).
+  int edge_pieces(const double* a, const double* b) const;
+  /// The drawn path (see edge_step): its states, and in node_rows the row each input state landed on.
+  RowMatrixXd drawn(const Eigen::Ref<const RowMatrixXd>& path, std::vector<int>* node_rows = nullptr) const;
+  /// Key points of the drawn path of n states into `out` (resized to rows × 3m; returns the rows):
+  /// the states' own key points are given (node_points, n × 3m, as the planner caches them),
+  /// the drawn states between them come from forward kinematics. No checks (planner use).
+  int drawn_key_points(const double* states, const double* node_points, int n, std::vector<double>& out) const;
   /// "none" or "mean_direction": the name weight files record.
   static const char* normalisation_name(Normalisation normalisation);
   /// The inverse of normalisation_name; throws std::invalid_argument naming the valid ones.
@@ -59,7 +77,7 @@ class MotionEncoder {
   template <class Scalar>
   void encode_key_points(const double* points, int n, Scalar* out) const;
   RowMatrixXd encode_key_points(const Eigen::Ref<const RowMatrixXd>& points) const;
-  /// r of a joint-space path (n × dof).
+  /// r of a joint-space path (n × dof), drawn at edge_step.
   RowMatrixXd encode(const Eigen::Ref<const RowMatrixXd>& path) const;
 
  private:
@@ -69,6 +87,7 @@ class MotionEncoder {
   int num_key_points_;
   int samples_;
   Normalisation normalisation_;
+  double edge_step_ = 0.0;
 };
 
 }  // namespace advplan
