@@ -64,6 +64,7 @@ add_library(advplan_core STATIC
   cpp/src/collision/collision_world.cpp
   cpp/src/kinematics/inverse_kinematics.cpp
   cpp/src/motion/motion_encoder.cpp
+  cpp/src/nn/conv_kernels.cpp
   cpp/src/nn/discriminator_network.cpp
   cpp/src/planning/cost.cpp
   cpp/src/planning/discriminator_cost.cpp
@@ -71,6 +72,27 @@ add_library(advplan_core STATIC
   cpp/src/planning/plan_many.cpp
   cpp/src/planning/rrt_star.cpp
 )
+# The discriminator's convolutions, once per x86-64 level, chosen at run time (cpp/src/nn/conv_kernels.hpp).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(ADVPLAN_CONV_VARIANTS v2 v3 v4)
+else()
+  set(ADVPLAN_CONV_VARIANTS generic)
+endif()
+foreach(variant ${ADVPLAN_CONV_VARIANTS})
+  add_library(advplan_conv_${variant} OBJECT cpp/src/nn/conv_kernel_variant.cpp)
+  target_include_directories(advplan_conv_${variant} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
+  set(width 4)
+  if(variant STREQUAL "v3")
+    set(width 8)
+  elseif(variant STREQUAL "v4")
+    set(width 16)
+  endif()
+  target_compile_definitions(advplan_conv_${variant} PRIVATE ADVPLAN_CONV_VARIANT=${variant} ADVPLAN_CONV_WIDTH=${width})
+  if(NOT variant STREQUAL "generic")
+    target_compile_options(advplan_conv_${variant} PRIVATE -march=x86-64-${variant} -mtune=generic)
+  endif()
+  target_sources(advplan_core PRIVATE $<TARGET_OBJECTS:advplan_conv_${variant}>)
+endforeach()
 target_include_directories(advplan_core
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src ${urdfdom_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS})

@@ -18,6 +18,19 @@ The discriminator exported by advplan.discriminator.export_discriminator, evalua
       .def_property_readonly("width", &DiscriminatorNetwork::width)
       .def_property_readonly("metadata", &DiscriminatorNetwork::metadata)
       .def_property_readonly("multiply_adds", &DiscriminatorNetwork::multiply_adds, "Multiply-adds of one evaluation.")
+      .def_property_readonly_static(
+          "available_kernels", [](py::object) { return DiscriminatorNetwork::available_kernels(); },
+          "Convolution kernels this CPU runs, fastest first (v4 AVX-512, v3 AVX2, v2 SSE4.2); all give the same bits.")
+      .def_property(
+          "kernel", &DiscriminatorNetwork::kernel,
+          [](DiscriminatorNetwork& net, const std::string& name) {
+            try {
+              net.use_kernel(name);
+            } catch (const std::invalid_argument& error) {
+              throw py::value_error(error.what());
+            }
+          },
+          "The convolution kernel in use (the fastest by default).")
       .def(
           "forward",
           [](const DiscriminatorNetwork& net, const py::array_t<float, py::array::c_style | py::array::forcecast>& inputs) {

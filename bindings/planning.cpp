@@ -83,6 +83,15 @@ Settings settings_from_kwargs(const py::kwargs& kwargs, const char* type_name) {
 
 }  // namespace
 
+namespace {
+
+Phi parse_phi(const std::string& phi) {
+  if (phi != "neg_log" && phi != "one_minus") throw py::value_error("phi must be 'neg_log' or 'one_minus', got '" + phi + "'");
+  return phi == "neg_log" ? Phi::NegLog : Phi::OneMinus;
+}
+
+}  // namespace
+
 void bind_planning(py::module_& m) {
   py::class_<Cost, std::shared_ptr<Cost>>(m, "Cost", "An objective over paths; a node's cost-to-come may depend on its whole path.")
       .def_property_readonly("name", &Cost::name)
@@ -106,15 +115,22 @@ void bind_planning(py::module_& m) {
            "terms: a list of (weight, cost) pairs.");
   py::class_<DiscriminatorCost, Cost, std::shared_ptr<DiscriminatorCost>>(m, "DiscriminatorCost", R"doc(
 The adversarial cost: a node's cost-to-come is φ(D(r(path from the root))), φ = −log D ("neg_log",
-the default) or 1 − D ("one_minus"). Key points are cached per node; each batch of candidate
-prefixes is scored in one forward pass. Combine it with path length through WeightedSumCost.)doc")
+the default) or 1 − D ("one_minus"); given a list of networks, the mean of their φ (an ensemble).
+Key points are cached per node; each batch of candidate prefixes is encoded once and scored in one
+forward pass per network. Combine it with path length through WeightedSumCost.)doc")
       .def(py::init([](std::shared_ptr<MotionEncoder> encoder, std::shared_ptr<DiscriminatorNetwork> network,
                        const std::string& phi) {
-             if (phi != "neg_log" && phi != "one_minus") throw py::value_error("phi must be 'neg_log' or 'one_minus', got '" + phi + "'");
-             return std::make_shared<DiscriminatorCost>(std::move(encoder), std::move(network),
-                                                        phi == "neg_log" ? Phi::NegLog : Phi::OneMinus);
+             return std::make_shared<DiscriminatorCost>(std::move(encoder), std::move(network), parse_phi(phi));
            }),
            py::arg("encoder"), py::arg("network"), py::arg("phi") = "neg_log")
+      .def(py::init([](std::shared_ptr<MotionEncoder> encoder, const std::vector<std::shared_ptr<DiscriminatorNetwork>>& networks,
+                       const std::string& phi) {
+             return std::make_shared<DiscriminatorCost>(
+                 std::move(encoder), std::vector<std::shared_ptr<const DiscriminatorNetwork>>(networks.begin(), networks.end()),
+                 parse_phi(phi));
+           }),
+           py::arg("encoder"), py::arg("networks"), py::arg("phi") = "neg_log")
+      .def_property_readonly("networks", &DiscriminatorCost::networks, "How many networks the mean φ is over.")
       .def_property_readonly("phi", [](const DiscriminatorCost& c) { return c.phi() == Phi::NegLog ? "neg_log" : "one_minus"; });
   py::class_<PythonCost, Cost, std::shared_ptr<PythonCost>>(m, "PythonCost", R"doc(
 A path-dependent cost written in Python, for prototyping: fn(prefixes) gets a list of (length, dof)

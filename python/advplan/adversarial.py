@@ -80,8 +80,7 @@ def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, net
     length = advplan.JointPathLength(world.robot.dof)
     if not networks:
         return length
-    return advplan.WeightedSumCost([(1.0, length)] + [(weight / len(networks), advplan.DiscriminatorCost(encoder, n, phi))
-                                                      for n in networks])
+    return advplan.WeightedSumCost([(1.0, length), (weight, advplan.DiscriminatorCost(encoder, list(networks), phi))])
 
 
 def load_networks(blobs: Sequence[bytes]) -> list[advplan.DiscriminatorNetwork]:

@@ -266,3 +266,38 @@ def test_planner_cost_draws_edges_like_the_encoder(tmp_path: Path, arm) -> None:
     with pytest.raises(ValueError, match="drawn at edge_step 0 rad, the encoder draws at 0.05 rad"):
         advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(
             str(D.export_discriminator(model, tmp_path / "old.safetensors", key_links=encoder.key_links))))
+
+
+def test_every_kernel_gives_the_same_bits(tmp_path: Path) -> None:
+    """The dispatched convolution kernels (one per x86-64 level the CPU has) agree bit for bit, so
+    a seeded run plans the same on every CPU; an unknown or unsupported kernel is refused."""
+    torch.manual_seed(1)
+    network = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(D.Discriminator(), tmp_path / "d.safetensors",
+                                                                           key_links=["shoulder", "elbow", "hand"])))
+    kernels = advplan.DiscriminatorNetwork.available_kernels
+    assert kernels and network.kernel == kernels[0]
+    x = np.random.default_rng(0).normal(size=(37, 30, 6)).astype(np.float32)
+    logits = {}
+    for kernel in kernels:
+        network.kernel = kernel
+        logits[kernel] = network.forward(x)
+    for kernel in kernels:
+        np.testing.assert_array_equal(logits[kernel], logits[kernels[0]])
+    with pytest.raises(ValueError, match="no kernel 'avx9000' on this CPU"):
+        network.kernel = "avx9000"
+
+
+def test_an_ensemble_cost_is_the_mean_of_its_networks(tmp_path: Path, arm) -> None:
+    encoder = advplan.MotionEncoder(arm, edge_step=0.1)
+    networks = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        networks.append(advplan.DiscriminatorNetwork.load(str(D.export_discriminator(
+            D.Discriminator(), tmp_path / f"d{seed}.safetensors", key_links=encoder.key_links, edge_step=0.1))))
+    path = np.array([[0.0] * 7, [0.4, 0.3, 0, 0.5, 0, 0, 0], [0.6, 0.9, 0.1, 0.7, 0, 0, 0]])
+    ensemble = advplan.DiscriminatorCost(encoder, networks)
+    singles = [advplan.DiscriminatorCost(encoder, n).evaluate_path(path) for n in networks]
+    assert ensemble.networks == 3
+    assert ensemble.evaluate_path(path) == pytest.approx(np.mean(singles), rel=1e-12)
+    with pytest.raises(ValueError, match="no network"):
+        advplan.DiscriminatorCost(encoder, [])

@@ -139,8 +139,7 @@ def test_learning_beats_naive_planning_over_several_seeds(tmp_path: Path) -> Non
     invisible sphere more often than naive planning, on average over the seeds and in most seeds."""
     from advplan.experiments.sphere import PLACEMENTS, SphereSettings, run_study
 
-    settings = SphereSettings.quick()
-    settings.loop.iterations = 2
+    settings = SphereSettings.quick()  # one adversarial iteration
     study = run_study(settings, tmp_path / "study", {"default": PLACEMENTS["default"]}, [0, 1, 2], progress=False)
     naive, learned = study["iterations"][0], study["iterations"][-1]
     assert learned["success_rate"] > naive["success_rate"] + 0.1

@@ -2,13 +2,45 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
+#include <unordered_map>
 
 namespace advplan {
 
+namespace {
+
+std::uint64_t next_encoder_id() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1);
+}
+
+/// The drawn key points strictly inside edges, per thread: key = encoder id and the edge's two
+/// states, bit for bit. The values are a pure function of the key, so the memo never changes a
+/// result, only how often forward kinematics runs.
+struct EdgeMemo {
+  struct Hash {
+    std::size_t operator()(const std::vector<double>& key) const {
+      std::uint64_t h = 1469598103934665603ull;
+      for (double v : key) {
+        std::uint64_t bits;
+        std::memcpy(&bits, &v, sizeof bits);
+        h = (h ^ bits) * 1099511628211ull;
+      }
+      return static_cast<std::size_t>(h ^ (h >> 29));
+    }
+  };
+  static constexpr std::size_t kMaxEntries = 20000;  // ≈ 10–20 MB per thread on a 7-joint arm
+  std::unordered_map<std::vector<double>, std::vector<double>, Hash> entries;
+  std::vector<double> key;
+};
+
+}  // namespace
+
 MotionEncoder::MotionEncoder(int num_key_points, int samples, Normalisation normalisation)
-    : num_key_points_(num_key_points), samples_(samples), normalisation_(normalisation) {
+    : num_key_points_(num_key_points), samples_(samples), normalisation_(normalisation), id_(next_encoder_id()) {
   if (num_key_points < 2) throw std::invalid_argument("MotionEncoder: need at least 2 key points, got " + std::to_string(num_key_points));
   if (samples < 2) throw std::invalid_argument("MotionEncoder: need at least 2 samples, got " + std::to_string(samples));
 }
@@ -94,6 +126,7 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
   out.resize(static_cast<std::size_t>(rows) * stride);
   if (n == 0) return 0;
   thread_local std::vector<double> q;
+  thread_local EdgeMemo memo;
   q.resize(dof);
   std::copy(node_points, node_points + stride, out.begin());
   int row = 1;
@@ -101,10 +134,22 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
     const double* a = states + i * dof;
     const double* b = a + dof;
     const int pieces = edge_pieces(a, b);
-    for (int k = 1; k < pieces; ++k, ++row) {
-      const double t = static_cast<double>(k) / pieces;
-      for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
-      key_points_of(q.data(), out.data() + static_cast<std::size_t>(row) * stride);
+    if (pieces > 1) {
+      memo.key.assign(1, static_cast<double>(id_));  // exact as a double below 2^53 encoders
+      memo.key.insert(memo.key.end(), a, a + 2 * dof);
+      auto found = memo.entries.find(memo.key);
+      if (found == memo.entries.end()) {
+        if (memo.entries.size() >= EdgeMemo::kMaxEntries) memo.entries.clear();
+        std::vector<double> inner(static_cast<std::size_t>(pieces - 1) * stride);
+        for (int k = 1; k < pieces; ++k) {
+          const double t = static_cast<double>(k) / pieces;
+          for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
+          key_points_of(q.data(), inner.data() + static_cast<std::size_t>(k - 1) * stride);
+        }
+        found = memo.entries.emplace(memo.key, std::move(inner)).first;
+      }
+      std::copy(found->second.begin(), found->second.end(), out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
+      row += pieces - 1;
     }
     std::copy(node_points + (i + 1) * stride, node_points + (i + 2) * stride, out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
     ++row;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <algorithm>
+#include <cassert>
 #include <array>
 #include <cstring>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "advplan/error.hpp"
+#include "nn/conv_kernels.hpp"
 
 namespace advplan {
 
@@ -171,6 +173,7 @@ DiscriminatorNetwork DiscriminatorNetwork::load(const std::string& path) {
     for (int l = 0; l < length; ++l) network.fc_weight_[l * in_channels + c] = w[c * length + l];
   }
   network.fc_bias_ = file.tensor("fc.bias", {1})[0];
+  network.use_kernel(available_kernels().front());
   return network;
 }
 
@@ -180,89 +183,37 @@ long long DiscriminatorNetwork::multiply_adds() const {
   return total;
 }
 
-namespace {
+std::vector<std::string> DiscriminatorNetwork::available_kernels() {
+  int count = 0;
+  const char* const* names = conv_kernels::available(&count);
+  return {names, names + count};
+}
 
-constexpr int kBlock = 16;  // output channels per vector accumulator (one AVX-512 register)
-using Block = Eigen::Array<float, kBlock, 1>;
-
-}  // namespace
-
-template <int P>
-void DiscriminatorNetwork::interior_positions(const Conv& conv, const float* x, float* y, int l) {
-  // P consecutive output positions whose taps all lie inside the input share each weight load;
-  // (tap, channel) rows are contiguous in the channel-last input as in the weights.
-  const float* xs = x + static_cast<std::size_t>(l * conv.stride - conv.padding) * conv.in_channels;
-  const std::size_t step = static_cast<std::size_t>(conv.stride) * conv.in_channels;
-  float* ys = y + static_cast<std::size_t>(l) * conv.out_channels;
-  const int taps = conv.kernel * conv.in_channels;
-  for (int o = 0; o < conv.out_channels; o += kBlock) {
-    std::array<Block, P> acc;
-    acc.fill(Eigen::Map<const Block>(conv.bias.data() + o));
-    for (int r = 0; r < taps; ++r) {
-      const Eigen::Map<const Block> w(conv.weight.data() + static_cast<std::size_t>(r) * conv.out_channels + o);
-      for (int p = 0; p < P; ++p) acc[p] += xs[r + p * step] * w;
-    }
-    for (int p = 0; p < P; ++p) Eigen::Map<Block>(ys + p * conv.out_channels + o) = acc[p].max(0.0f);
+void DiscriminatorNetwork::use_kernel(const std::string& name) {
+  const conv_kernels::ConvRelu kernel = conv_kernels::find(name.c_str());
+  if (!kernel) {
+    std::string known;
+    for (const auto& k : available_kernels()) known += (known.empty() ? "" : ", ") + k;
+    throw std::invalid_argument("DiscriminatorNetwork: no kernel '" + name + "' on this CPU (available: " + known + ")");
   }
+  kernel_ = reinterpret_cast<void*>(kernel);
+  kernel_name_ = name;
 }
 
 void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits) const {
   if (batch <= 0) return;
+  assert(kernel_ != nullptr);
+  const auto conv_relu = reinterpret_cast<conv_kernels::ConvRelu>(kernel_);
   thread_local std::vector<float> activation_a, activation_b;
   const float* in = inputs;
   std::vector<float>* out = &activation_a;
   for (const Conv& conv : convs_) {
-    // Direct convolution, channel-last: each output position accumulates kernel × in_channels
-    // broadcast-multiply-adds into blocks of 16 output channels, which the compiler keeps in
-    // vector registers. (An im2col GEMM spends more on packing than on arithmetic at this size.)
+    // Direct convolution, channel-last, in the dispatched kernel (see conv_kernels.hpp). (An
+    // im2col GEMM spends more on packing than on arithmetic at this size.)
     out->resize(static_cast<std::size_t>(batch) * conv.out_length * conv.out_channels);
-    const float* weight = conv.weight.data();  // row (tap, channel) holds out_channels weights
-    for (int b = 0; b < batch; ++b) {
-      const float* x = in + static_cast<std::size_t>(b) * conv.in_length * conv.in_channels;
-      float* y_sample = out->data() + static_cast<std::size_t>(b) * conv.out_length * conv.out_channels;
-      int l = 0;
-      // Four (or two) output positions at a time share each weight load; the borders (where
-      // taps fall into the padding) and leftover positions take the general path.
-      const int inner_first = (conv.padding + conv.stride - 1) / conv.stride;
-      const int inner_last = (conv.in_length + conv.padding - conv.kernel) / conv.stride;  // last l with all taps inside
-      auto general = [&](int position) {
-        float* y = y_sample + static_cast<std::size_t>(position) * conv.out_channels;
-        const int first_tap = std::max(0, conv.padding - position * conv.stride);
-        const int last_tap = std::min(conv.kernel, conv.in_length + conv.padding - position * conv.stride);
-        int o = 0;
-        for (; o + kBlock <= conv.out_channels; o += kBlock) {
-          Block acc = Eigen::Map<const Block>(conv.bias.data() + o);
-          for (int j = first_tap; j < last_tap; ++j) {
-            const float* x_row = x + static_cast<std::size_t>(position * conv.stride - conv.padding + j) * conv.in_channels;
-            const float* w_row = weight + static_cast<std::size_t>(j) * conv.in_channels * conv.out_channels + o;
-            for (int c = 0; c < conv.in_channels; ++c) acc += x_row[c] * Eigen::Map<const Block>(w_row + c * conv.out_channels);
-          }
-          Eigen::Map<Block>(y + o) = acc.max(0.0f);
-        }
-        for (; o < conv.out_channels; ++o) {  // channels beyond the last full block
-          float acc = conv.bias[o];
-          for (int j = first_tap; j < last_tap; ++j) {
-            const float* x_row = x + static_cast<std::size_t>(position * conv.stride - conv.padding + j) * conv.in_channels;
-            for (int c = 0; c < conv.in_channels; ++c) acc += x_row[c] * conv.weight(j * conv.in_channels + c, o);
-          }
-          y[o] = std::max(acc, 0.0f);
-        }
-      };
-      const bool paired = conv.out_channels % kBlock == 0;
-      for (; l < conv.out_length; ++l) {
-        if (!paired || l < inner_first || l + 1 > inner_last) {
-          general(l);
-          continue;
-        }
-        if (l + 3 <= inner_last) {
-          interior_positions<4>(conv, x, y_sample, l);
-          l += 3;
-        } else {
-          interior_positions<2>(conv, x, y_sample, l);
-          ++l;
-        }
-      }
-    }
+    const conv_kernels::Layer layer{conv.weight.data(), conv.bias.data(), conv.in_channels, conv.out_channels, conv.kernel,
+                                    conv.stride, conv.padding, conv.in_length, conv.out_length};
+    conv_relu(layer, in, out->data(), batch);
     in = out->data();
     out = out == &activation_a ? &activation_b : &activation_a;
   }

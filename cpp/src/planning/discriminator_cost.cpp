@@ -20,15 +20,27 @@ std::string step_text(double step) {
 
 DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
                                      std::shared_ptr<const DiscriminatorNetwork> network, Phi phi)
-    : encoder_(std::move(encoder)), network_(std::move(network)), phi_(phi) {
-  if (!encoder_ || !network_) throw std::invalid_argument("DiscriminatorCost: encoder or network is null");
+    : DiscriminatorCost(std::move(encoder), std::vector<std::shared_ptr<const DiscriminatorNetwork>>{std::move(network)}, phi) {}
+
+DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
+                                     std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi)
+    : encoder_(std::move(encoder)), phi_(phi), networks_(std::move(networks)) {
+  if (!encoder_) throw std::invalid_argument("DiscriminatorCost: encoder is null");
   if (!encoder_->robot()) throw std::invalid_argument("DiscriminatorCost: the encoder needs a robot (key links)");
-  if (network_->samples() != encoder_->samples() || network_->width() != encoder_->width()) {
-    throw std::invalid_argument("DiscriminatorCost: the network takes " + std::to_string(network_->samples()) + " × " +
-                                std::to_string(network_->width()) + " inputs, the encoder makes " +
+  if (networks_.empty()) throw std::invalid_argument("DiscriminatorCost: no network");
+  for (const auto& network : networks_) {
+    if (!network) throw std::invalid_argument("DiscriminatorCost: a network is null");
+    check(*network);
+  }
+}
+
+void DiscriminatorCost::check(const DiscriminatorNetwork& network) const {
+  if (network.samples() != encoder_->samples() || network.width() != encoder_->width()) {
+    throw std::invalid_argument("DiscriminatorCost: the network takes " + std::to_string(network.samples()) + " × " +
+                                std::to_string(network.width()) + " inputs, the encoder makes " +
                                 std::to_string(encoder_->samples()) + " × " + std::to_string(encoder_->width()));
   }
-  const auto& meta = network_->metadata();
+  const auto& meta = network.metadata();
   const auto rule = meta.find("resampling");
   if (rule == meta.end() || rule->second != MotionEncoder::resampling_rule()) {
     throw std::invalid_argument(std::string("DiscriminatorCost: the network was trained with resampling '") +
@@ -102,8 +114,13 @@ void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
     scored.push_back(i);
   }
   logits.resize(scored.size());
-  network_->forward(inputs.data(), static_cast<int>(scored.size()), logits.data());
-  for (std::size_t j = 0; j < scored.size(); ++j) out[scored[j]] = apply_phi(phi_, logits[j]);
+  thread_local std::vector<double> sums;
+  sums.assign(scored.size(), 0.0);
+  for (const auto& network : networks_) {  // in order, so the sum's rounding is fixed
+    network->forward(inputs.data(), static_cast<int>(scored.size()), logits.data());
+    for (std::size_t j = 0; j < scored.size(); ++j) sums[j] += apply_phi(phi_, logits[j]);
+  }
+  for (std::size_t j = 0; j < scored.size(); ++j) out[scored[j]] = sums[j] / static_cast<double>(networks_.size());
 }
 
 }  // namespace advplan

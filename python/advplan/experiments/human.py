@@ -58,6 +58,9 @@ class HumanSettings:
     #: encoding, so that D compares them with planner paths at the planner's resolution (a path's
     #: states are its tree nodes); None keeps the motion capture's state rate.
     demonstration_step_m: float | None = 0.15
+    #: r draws every planner edge at this joint-space step (rad; MotionEncoder.edge_step): with it,
+    #: demonstrations should keep a fine state rate too (a small demonstration_step_m, or None).
+    edge_step: float = 0.0
     #: Weight 1, not the sphere's 5: with 5 the planner chases a weak early D into detours and the
     #: RMSE doubles at iteration 1 (README, "Learning to be human").
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
@@ -104,7 +107,7 @@ class HumanExperiment:
         self.cache_dir = cache_dir
         self.arm = advplan.human_arm()
         self.world = world()
-        self.encoder = advplan.MotionEncoder(self.arm, KEY_LINKS, 30, settings.normalisation)
+        self.encoder = advplan.MotionEncoder(self.arm, KEY_LINKS, 30, settings.normalisation, settings.edge_step)
         points = self.arm.link_positions(np.zeros(self.arm.dof), KEY_LINKS)
         self.shoulder = points[0]
         self.upper_arm, self.forearm = (float(np.linalg.norm(points[1] - points[0])),

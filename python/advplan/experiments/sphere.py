@@ -45,13 +45,14 @@ class SphereSettings:
     goal_set_size: int = 8
     check_resolution: float = 0.01
     #: r draws every edge at this joint-space step (rad) before encoding (MotionEncoder.edge_step).
-    edge_step: float = 0.0
+    edge_step: float = 0.15
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=5.0,
         # Chosen on the default placement's training queries (README, "Iterations that hold"):
-        # half the fakes' weight stays on the naive motions, the cost averages the last three
-        # networks, and D gets at least 300 gradient steps however few the prefixes.
-        naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
+        # D trains on every drawn state's prefix, half the fakes' weight stays on the naive
+        # motions, the cost averages the last three networks, and D gets at least 300 gradient
+        # steps however few the prefixes.
+        every_state=True, naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
@@ -61,7 +62,7 @@ class SphereSettings:
     @classmethod
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0, naive_fake_share=0.5, ensemble=3,
+        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=3,
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=2, goal_set_size=4, check_resolution=0.02,

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -61,7 +62,8 @@ class MotionEncoder {
   RowMatrixXd drawn(const Eigen::Ref<const RowMatrixXd>& path, std::vector<int>* node_rows = nullptr) const;
   /// Key points of the drawn path of n states into `out` (resized to rows × 3m; returns the rows):
   /// the states' own key points are given (node_points, n × 3m, as the planner caches them),
-  /// the drawn states between them come from forward kinematics. No checks (planner use).
+  /// the drawn states between them come from forward kinematics, memoised per edge and thread (a
+  /// planner scores the same tree edges in many prefixes). No checks (planner use).
   int drawn_key_points(const double* states, const double* node_points, int n, std::vector<double>& out) const;
   /// "none" or "mean_direction": the name weight files record.
   static const char* normalisation_name(Normalisation normalisation);
@@ -88,6 +90,7 @@ class MotionEncoder {
   int samples_;
   Normalisation normalisation_;
   double edge_step_ = 0.0;
+  std::uint64_t id_;  ///< names this encoder's entries in the per-thread edge memo
 };
 
 }  // namespace advplan

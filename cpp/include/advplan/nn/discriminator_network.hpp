@@ -29,6 +29,13 @@ class DiscriminatorNetwork {
   /// before on the calling thread.
   void forward(const float* inputs, int batch, float* logits) const;
 
+  /// The convolution kernels this CPU can run, fastest first ("v4" AVX-512, "v3" AVX2, "v2"
+  /// SSE4.2; "generic" off x86-64). All give the same bits; a loaded network uses the first.
+  static std::vector<std::string> available_kernels();
+  const std::string& kernel() const { return kernel_name_; }
+  /// Chooses the kernel by name; throws std::invalid_argument for one this CPU cannot run.
+  void use_kernel(const std::string& name);
+
  private:
   using MatrixRf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   struct Conv {
@@ -36,17 +43,14 @@ class DiscriminatorNetwork {
     MatrixRf weight;          ///< (kernel · in_channels) × out_channels, rows ordered (tap, channel)
     Eigen::RowVectorXf bias;  ///< out_channels
   };
-  /// Output positions l … l + P − 1 of a layer whose channels are whole blocks of 16 and whose
-  /// taps all lie inside the input.
-  template <int P>
-  static void interior_positions(const Conv& conv, const float* x, float* y, int l);
-
   std::vector<Conv> convs_;
   Eigen::VectorXf fc_weight_;  ///< channel-last order (position, channel)
   float fc_bias_ = 0.0f;
   int samples_ = 0;
   int width_ = 0;
   std::map<std::string, std::string> metadata_;
+  std::string kernel_name_;
+  void* kernel_ = nullptr;  ///< conv_kernels::ConvRelu (kept opaque: the kernels are internal)
 };
 
 }  // namespace advplan

@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "advplan/motion/motion_encoder.hpp"
 #include "advplan/nn/discriminator_network.hpp"
@@ -12,15 +13,19 @@ namespace advplan {
 /// φ maps D's probability that a motion is a demonstration to a cost the planner minimises.
 enum class Phi { NegLog, OneMinus };  ///< −log D (default), 1 − D
 
-/// The adversarial term of DESIGN.md: a node's cost-to-come is φ(D(r(path from the root))).
-/// Per node it caches the key points (forward kinematics once per node); each batch of prefixes
-/// is encoded and scored in one forward pass. A single-state prefix (the root) costs 0.
+/// The adversarial term: a node's cost-to-come is φ(D(r(path from the root))), or with several
+/// networks (an ensemble, e.g. the last iterations' discriminators) the mean of their φ. Per node
+/// it caches the key points (forward kinematics once per node); each batch of prefixes is encoded
+/// once and scored in one forward pass per network. A single-state prefix (the root) costs 0.
 class DiscriminatorCost final : public Cost {
  public:
   /// Throws std::invalid_argument when the network was not made for this encoder (samples, width,
   /// key links, resampling rule), naming what differs.
   DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder, std::shared_ptr<const DiscriminatorNetwork> network,
                     Phi phi = Phi::NegLog);
+  /// The mean φ over the networks (at least one; each checked as above).
+  DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
+                    std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi = Phi::NegLog);
 
   std::string name() const override { return "discriminator"; }
   int feature_size() const override { return 3 * encoder_->num_key_points(); }
@@ -28,11 +33,14 @@ class DiscriminatorCost final : public Cost {
   void evaluate(const PrefixBatch& batch, double* out) const override;
 
   Phi phi() const { return phi_; }
+  std::size_t networks() const { return networks_.size(); }
   static double apply_phi(Phi phi, float logit);
 
  private:
   std::shared_ptr<const MotionEncoder> encoder_;
-  std::shared_ptr<const DiscriminatorNetwork> network_;
+  void check(const DiscriminatorNetwork& network) const;
+
+  std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks_;
   Phi phi_;
 };
 
