@@ -15,12 +15,18 @@ MOCAP ?= ../shared/data/cmu-mocap
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
-.PHONY: demo human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
+.PHONY: demo sphere-study human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
-# The main job: the invisible-sphere experiment, into runs/sphere (resumes an interrupted run;
-# delete runs/sphere to start over).
+# The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 4 min), into
+# runs/sphere (resumes an interrupted run; delete runs/sphere to start over). Each iteration
+# depends only on the ones before it, so these are the first rows of the committed run's seed 0
+# (docs/results/sphere/default/seed_0). The committed study is `make sphere-study`.
 demo: setup
-	$(VENV)/bin/advplan sphere --out runs/sphere --resume
+	$(VENV)/bin/advplan sphere --out runs/sphere --iterations 6 --resume
+
+# The committed sphere results: 3 seeds × 2 placements × 10 iterations (≈ 40 min) → runs/sphere-study.
+sphere-study: setup
+	$(VENV)/bin/advplan sphere --seeds 3 --placement default --placement lower --out runs/sphere-study --resume
 
 # The motion capture experiment, into runs/human (MOCAP= the CMU database folder; resumes).
 human: setup
