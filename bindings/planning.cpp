@@ -81,10 +81,6 @@ Settings settings_from_kwargs(const py::kwargs& kwargs, const char* type_name) {
   return settings.cast<Settings>();
 }
 
-}  // namespace
-
-namespace {
-
 Phi parse_phi(const std::string& phi) {
   if (phi != "neg_log" && phi != "one_minus") throw py::value_error("phi must be 'neg_log' or 'one_minus', got '" + phi + "'");
   return phi == "neg_log" ? Phi::NegLog : Phi::OneMinus;

@@ -178,7 +178,7 @@ def train_discriminator(real: np.ndarray, fake: np.ndarray, settings: TrainingSe
     encodings (N, samples, width) with their prefixes. The classes are weighted to count equally;
     `fake_weights` (N_fake,) weigh the fakes among themselves (e.g. to keep old planner motions in
     play). A seeded random `validation_fraction` of the *motions* is held out: `real_groups` and
-    `fake_groups` name each sample's motion (prefix_groups gives them), so all prefixes of a motion
+    `fake_groups` name each sample's motion (prefix_encodings(..., groups=True) gives them), so all prefixes of a motion
     lie on one side; without them every sample is its own motion. Returns the model and one dict
     per epoch (train_loss, val_loss, val_accuracy, val_auc, seconds)."""
     settings = settings or TrainingSettings()

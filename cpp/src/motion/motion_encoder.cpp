@@ -20,6 +20,13 @@ std::uint64_t next_encoder_id() {
 /// The drawn key points strictly inside edges, per thread: key = encoder id and the edge's two
 /// states, bit for bit. The values are a pure function of the key, so the memo never changes a
 /// result, only how often forward kinematics runs.
+/// State k of the `pieces` an edge a → b is drawn as (0 < k < pieces): a + (k / pieces)(b − a).
+/// The one rule for every drawn state, for the encoder's own paths and the planner's prefixes.
+void edge_state(const double* a, const double* b, int k, int pieces, int dof, double* q) {
+  const double t = static_cast<double>(k) / pieces;
+  for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
+}
+
 struct EdgeMemo {
   struct Hash {
     std::size_t operator()(const std::vector<double>& key) const {
@@ -109,10 +116,10 @@ RowMatrixXd MotionEncoder::drawn(const Eigen::Ref<const RowMatrixXd>& path, std:
   Eigen::Index row = 0;
   if (nodes.rows() > 0) out.row(row++) = nodes.row(0);
   for (Eigen::Index i = 0; i + 1 < nodes.rows(); ++i) {
-    for (int k = 1; k <= pieces[i]; ++k) {
-      out.row(row++) = k == pieces[i] ? nodes.row(i + 1).eval()
-                                      : (nodes.row(i) + (static_cast<double>(k) / pieces[i]) * (nodes.row(i + 1) - nodes.row(i))).eval();
+    for (int k = 1; k < pieces[i]; ++k, ++row) {
+      edge_state(nodes.row(i).data(), nodes.row(i + 1).data(), k, pieces[i], static_cast<int>(nodes.cols()), out.row(row).data());
     }
+    out.row(row++) = nodes.row(i + 1);
     if (node_rows) node_rows->push_back(static_cast<int>(row - 1));
   }
   return out;
@@ -121,8 +128,13 @@ RowMatrixXd MotionEncoder::drawn(const Eigen::Ref<const RowMatrixXd>& path, std:
 int MotionEncoder::drawn_key_points(const double* states, const double* node_points, int n, std::vector<double>& out) const {
   const int dof = robot_->dof();
   const int stride = 3 * num_key_points_;
+  thread_local std::vector<int> edge_pieces_of;  // per edge, computed once
+  edge_pieces_of.clear();
   int rows = n > 0 ? 1 : 0;
-  for (int i = 0; i + 1 < n; ++i) rows += edge_pieces(states + i * dof, states + (i + 1) * dof);
+  for (int i = 0; i + 1 < n; ++i) {
+    edge_pieces_of.push_back(edge_pieces(states + i * dof, states + (i + 1) * dof));
+    rows += edge_pieces_of.back();
+  }
   out.resize(static_cast<std::size_t>(rows) * stride);
   if (n == 0) return 0;
   thread_local std::vector<double> q;
@@ -133,7 +145,7 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
   for (int i = 0; i + 1 < n; ++i) {
     const double* a = states + i * dof;
     const double* b = a + dof;
-    const int pieces = edge_pieces(a, b);
+    const int pieces = edge_pieces_of[i];
     if (pieces > 1) {
       memo.key.assign(1, static_cast<double>(id_));  // exact as a double below 2^53 encoders
       memo.key.insert(memo.key.end(), a, a + 2 * dof);
@@ -142,8 +154,7 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
         if (memo.entries.size() >= EdgeMemo::kMaxEntries) memo.entries.clear();
         std::vector<double> inner(static_cast<std::size_t>(pieces - 1) * stride);
         for (int k = 1; k < pieces; ++k) {
-          const double t = static_cast<double>(k) / pieces;
-          for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
+          edge_state(a, b, k, pieces, dof, q.data());
           key_points_of(q.data(), inner.data() + static_cast<std::size_t>(k - 1) * stride);
         }
         found = memo.entries.emplace(memo.key, std::move(inner)).first;

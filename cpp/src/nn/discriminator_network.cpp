@@ -2,9 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
-#include <algorithm>
 #include <cassert>
-#include <array>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -196,14 +194,13 @@ void DiscriminatorNetwork::use_kernel(const std::string& name) {
     for (const auto& k : available_kernels()) known += (known.empty() ? "" : ", ") + k;
     throw std::invalid_argument("DiscriminatorNetwork: no kernel '" + name + "' on this CPU (available: " + known + ")");
   }
-  kernel_ = reinterpret_cast<void*>(kernel);
+  kernel_ = kernel;
   kernel_name_ = name;
 }
 
 void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits) const {
   if (batch <= 0) return;
   assert(kernel_ != nullptr);
-  const auto conv_relu = reinterpret_cast<conv_kernels::ConvRelu>(kernel_);
   thread_local std::vector<float> activation_a, activation_b;
   const float* in = inputs;
   std::vector<float>* out = &activation_a;
@@ -213,7 +210,7 @@ void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits
     out->resize(static_cast<std::size_t>(batch) * conv.out_length * conv.out_channels);
     const conv_kernels::Layer layer{conv.weight.data(), conv.bias.data(), conv.in_channels, conv.out_channels, conv.kernel,
                                     conv.stride, conv.padding, conv.in_length, conv.out_length};
-    conv_relu(layer, in, out->data(), batch);
+    kernel_(layer, in, out->data(), batch);
     in = out->data();
     out = out == &activation_a ? &activation_b : &activation_a;
   }

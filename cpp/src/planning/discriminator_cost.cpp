@@ -24,7 +24,7 @@ DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encode
 
 DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
                                      std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi)
-    : encoder_(std::move(encoder)), phi_(phi), networks_(std::move(networks)) {
+    : encoder_(std::move(encoder)), networks_(std::move(networks)), phi_(phi) {
   if (!encoder_) throw std::invalid_argument("DiscriminatorCost: encoder is null");
   if (!encoder_->robot()) throw std::invalid_argument("DiscriminatorCost: the encoder needs a robot (key links)");
   if (networks_.empty()) throw std::invalid_argument("DiscriminatorCost: no network");

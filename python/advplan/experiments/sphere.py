@@ -11,6 +11,7 @@ cost at every iteration and never trained on.
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from dataclasses import dataclass, field
 from itertools import pairwise
@@ -326,7 +327,7 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
             one = dataclasses.replace(settings, seed=seed, **dataclasses.asdict(placement))
             run_dir = out / name / f"seed_{seed}"
             if resume and (run_dir / "results.json").is_file() and _finished(run_dir, one):
-                summary = __import__("json").loads((run_dir / "results.json").read_text())
+                summary = json.loads((run_dir / "results.json").read_text())
             else:
                 summary = SphereExperiment(one, run_dir).run(resume=resume, progress=progress, ray_address=ray_address)
             runs.setdefault(name, []).append(summary)

@@ -8,6 +8,10 @@
 
 namespace advplan {
 
+namespace conv_kernels {
+struct Layer;  // cpp/src/nn/conv_kernels.hpp: the dispatched convolutions stay internal
+}
+
 /// The discriminator D exported by advplan.discriminator (PyTorch), evaluated in C++ (float32):
 /// conv1d layers with ReLU over the K resampled states (channels = the representation's width,
 /// kernel k, padding k / 2), then one fully connected layer to a logit.
@@ -50,7 +54,7 @@ class DiscriminatorNetwork {
   int width_ = 0;
   std::map<std::string, std::string> metadata_;
   std::string kernel_name_;
-  void* kernel_ = nullptr;  ///< conv_kernels::ConvRelu (kept opaque: the kernels are internal)
+  void (*kernel_)(const conv_kernels::Layer& layer, const float* x, float* y, int batch) = nullptr;
 };
 
 }  // namespace advplan

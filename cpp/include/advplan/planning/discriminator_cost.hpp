@@ -37,9 +37,9 @@ class DiscriminatorCost final : public Cost {
   static double apply_phi(Phi phi, float logit);
 
  private:
-  std::shared_ptr<const MotionEncoder> encoder_;
   void check(const DiscriminatorNetwork& network) const;
 
+  std::shared_ptr<const MotionEncoder> encoder_;
   std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks_;
   Phi phi_;
 };
