@@ -4,6 +4,7 @@ each gets a clear error or an explicit status, never a crash or a silently wrong
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -213,3 +214,61 @@ def test_plan_many_under_stress_is_deterministic(arm, tmp_path: Path) -> None:
         for x, y in zip(one, many):
             assert x.status == y.status and x.cost == y.cost
             np.testing.assert_array_equal(x.path, y.path)
+
+
+#: The bad weight files in tests/fuzz/regressions/safetensors/ (tools/make-bad-weights.py writes
+#: them) and what loading each must say: the file, and the tensor or metadata entry at fault.
+BAD_WEIGHTS = Path(__file__).resolve().parents[1] / "fuzz" / "regressions" / "safetensors"
+BAD_WEIGHT_FILES = {
+    "negative-offsets": r"tensor 'fc.bias': data_offsets \[-1000,-996\] are not two integers ≥ 0",
+    "offset-2^64-1": r"tensor 'fc.bias' is truncated: its data ends at byte 18446744073709551615 of the data section",
+    "offset-beyond-2^64": r"tensor 'fc.bias': data_offsets \[1.8446744073709552e\+19,1.8446744073709552e\+19\] are not two integers",
+    "offsets-reversed": r"tensor 'fc.bias': data_offsets \[\d+,\d+\] end before they begin",
+    "offsets-overlap": r"tensor 'conv1.\w+' overlaps tensor 'fc.bias'",
+    "offset-past-end": r"tensor '[\w.]+' is truncated: its data ends at byte \d+ of the data section, which has \d+",
+    "bytes-owned-by-nobody": r"bytes \d+–\d+ of the data section belong to no tensor",
+    "tensor-not-in-network": r"tensor 'extra' is not part of the network the metadata describes",
+    "negative-dimension": r"tensor 'fc.bias': shape \[-1\] is not a list of integers in \[0, 2\^31\]",
+    "integer-with-suffix": r"metadata 'samples' is not an integer: '8abc'",
+    "integer-with-space": r"metadata 'width' is not an integer: ' 6'",
+    "fractional-channels": r"metadata 'channels' is not a JSON list of integers: '\[4, 4.5\]'",
+    "channels-not-a-list": r"metadata 'channels' is not a JSON list of integers",
+    "metadata-not-an-object": r"'__metadata__' is not a JSON object",
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_WEIGHT_FILES))
+def test_bad_weight_files_are_refused_naming_file_and_tensor(name: str, tmp_path: Path) -> None:
+    copy = tmp_path / f"{name}.safetensors"
+    shutil.copyfile(BAD_WEIGHTS / copy.name, copy)
+    with pytest.raises(advplan.Error, match=re.escape(f"weights file '{copy}'") + ".*" + BAD_WEIGHT_FILES[name]):
+        advplan.DiscriminatorNetwork.load(str(copy))
+
+
+def test_every_kept_bad_weight_file_has_its_expected_message() -> None:
+    kept = {p.name.removesuffix(".safetensors") for p in BAD_WEIGHTS.glob("*.safetensors")}
+    assert kept == set(BAD_WEIGHT_FILES)
+
+
+def test_a_weight_file_too_large_is_refused_before_it_is_read(tmp_path: Path) -> None:
+    huge = tmp_path / "huge.safetensors"
+    with huge.open("wb") as handle:
+        handle.truncate((256 << 20) + 1)  # sparse: nothing is written, the size is what is checked
+    with pytest.raises(advplan.Error, match=r"huge.safetensors' is 268435457 bytes, more than the 256 MiB"):
+        advplan.DiscriminatorNetwork.load(str(huge))
+
+
+def test_key_links_are_compared_by_name_and_required(tmp_path: Path, arm) -> None:
+    encoder = advplan.MotionEncoder(arm)  # shoulder, elbow, hand
+    wrist = D.export_discriminator(D.Discriminator(), tmp_path / "wrist.safetensors", key_links=["shoulder", "elbow", "wrist"])
+    with pytest.raises(ValueError, match=r'trained on key links \["shoulder","elbow","wrist"\], the encoder uses \["shoulder","elbow","hand"\]'):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(wrist)))
+    raw = wrist.read_bytes()
+    size = int.from_bytes(raw[:8], "little")
+    header = json.loads(raw[8:8 + size])
+    del header["__metadata__"]["key_links"]
+    text = json.dumps(header).encode()
+    unnamed = tmp_path / "unnamed.safetensors"
+    unnamed.write_bytes(len(text).to_bytes(8, "little") + text + raw[8 + size:])
+    with pytest.raises(ValueError, match="names no 'key_links'"):
+        advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(unnamed)))

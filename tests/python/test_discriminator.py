@@ -167,7 +167,9 @@ def test_bad_weight_files_give_clear_errors(tmp_path: Path, encoder) -> None:
         ("shape.safetensors", lambda h: h["conv2.weight"].update(shape=[16, 8, 10]),
          r"tensor 'conv2.weight' has shape \[16, 8, 10\], expected \[16, 16, 5\]"),
         ("dtype.safetensors", lambda h: h["fc.bias"].update(dtype="F16"), "tensor 'fc.bias' has dtype F16, expected F32"),
-        ("missing.safetensors", lambda h: h.pop("conv3.bias"), "tensor 'conv3.bias' is missing"),
+        ("missing.safetensors", lambda h: h["__metadata__"].update(channels="[16, 16, 16, 16]", strides="[1, 2, 2, 2]"),
+         "tensor 'conv4.weight' is missing"),
+        ("unowned.safetensors", lambda h: h.pop("conv3.bias"), r"bytes \d+–\d+ of the data section belong to no tensor"),
         ("foreign.safetensors", lambda h: h["__metadata__"].update(format="something else"), "not an advplan discriminator"),
     ]
     for name, edit, pattern in cases:

@@ -1,12 +1,15 @@
 #include "advplan/nn/discriminator_network.hpp"
 
+#include <algorithm>
+#include <cassert>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cassert>
 #include <cstring>
 #include <fstream>
+#include <limits>
+#include <set>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "advplan/error.hpp"
 #include "nn/conv_kernels.hpp"
@@ -23,22 +26,43 @@ std::string shape_string(const std::vector<long long>& shape) {
   return out + "]";
 }
 
-/// The tensors and metadata of a safetensors file, checked against the file's size.
+/// A weights file is read whole; advplan's networks take tens of kilobytes, so anything beyond this
+/// is not a discriminator (and reading it would only spend the user's memory).
+constexpr std::uint64_t kMaxFileBytes = std::uint64_t{256} << 20;
+
+/// One tensor's entry in the header, its extent already checked against the data section.
+struct TensorEntry {
+  std::string dtype;
+  std::vector<long long> shape;
+  std::uint64_t begin = 0, end = 0;  ///< byte offsets within the data section, begin ≤ end ≤ its size
+};
+
+/// The tensors and metadata of a safetensors file, checked against the file's size. Every number
+/// comes from an untrusted file: offsets are compared by subtraction (never added, so nothing
+/// wraps), the tensors must tile the data section exactly (no overlap, no bytes owned by nobody),
+/// and load() requires every tensor to be one the architecture uses.
 struct SafetensorsFile {
   std::string path;
   std::string bytes;  ///< the whole file
   std::size_t data_start = 0;
-  json header;
+  std::map<std::string, TensorEntry> tensors;
   std::map<std::string, std::string> metadata;
+  mutable std::set<std::string> used;
 
   static SafetensorsFile read(const std::string& path) {
     SafetensorsFile file;
     file.path = path;
-    std::ifstream in(path, std::ios::binary);
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
     if (!in) throw FileNotFound("cannot open weights file '" + path + "'");
-    std::ostringstream contents;
-    contents << in.rdbuf();
-    file.bytes = contents.str();
+    const std::streamoff size = in.tellg();
+    if (size < 0) throw Error("weights file '" + path + "': cannot tell its size");
+    if (static_cast<std::uint64_t>(size) > kMaxFileBytes) {
+      throw Error("weights file '" + path + "' is " + std::to_string(size) + " bytes, more than the " +
+                  std::to_string(kMaxFileBytes >> 20) + " MiB a discriminator's weights may take");
+    }
+    in.seekg(0);
+    file.bytes.resize(static_cast<std::size_t>(size));
+    if (!in.read(file.bytes.data(), size)) throw Error("weights file '" + path + "': read failed");
     if (file.bytes.size() < 8) throw Error("weights file '" + path + "' is truncated: " + std::to_string(file.bytes.size()) + " bytes, no header");
     std::uint64_t header_size = 0;
     for (int i = 7; i >= 0; --i) header_size = (header_size << 8) | static_cast<unsigned char>(file.bytes[i]);
@@ -46,51 +70,116 @@ struct SafetensorsFile {
       throw Error("weights file '" + path + "' is truncated: its header claims " + std::to_string(header_size) +
                   " bytes, the file holds " + std::to_string(file.bytes.size() - 8) + " after the size field");
     }
-    file.data_start = 8 + header_size;
+    file.data_start = 8 + static_cast<std::size_t>(header_size);
+    json header;
     try {
-      file.header = json::parse(file.bytes.begin() + 8, file.bytes.begin() + static_cast<std::ptrdiff_t>(file.data_start));
+      header = json::parse(file.bytes.begin() + 8, file.bytes.begin() + static_cast<std::ptrdiff_t>(file.data_start));
     } catch (const json::exception& error) {
       throw Error("weights file '" + path + "': the safetensors header is not valid JSON: " + error.what());
     }
-    if (!file.header.is_object()) throw Error("weights file '" + path + "': the safetensors header is not a JSON object");
-    if (file.header.contains("__metadata__")) {
-      for (const auto& [key, value] : file.header["__metadata__"].items()) {
-        if (!value.is_string()) throw Error("weights file '" + path + "': metadata '" + key + "' is not a string");
-        file.metadata[key] = value.get<std::string>();
+    if (!header.is_object()) throw Error("weights file '" + path + "': the safetensors header is not a JSON object");
+    const std::uint64_t data_size = file.bytes.size() - file.data_start;
+    for (const auto& [name, entry] : header.items()) {
+      if (name == "__metadata__") {
+        if (!entry.is_object()) throw Error("weights file '" + path + "': '__metadata__' is not a JSON object");
+        for (const auto& [key, value] : entry.items()) {
+          if (!value.is_string()) throw Error("weights file '" + path + "': metadata '" + key + "' is not a string");
+          file.metadata[key] = value.get<std::string>();
+        }
+      } else {
+        file.tensors[name] = file.entry(name, entry, data_size);
       }
     }
+    file.check_tiling(data_size);
     return file;
   }
 
   std::string where(const std::string& tensor) const { return "weights file '" + path + "': tensor '" + tensor + "'"; }
 
+  TensorEntry entry(const std::string& name, const json& entry, std::uint64_t data_size) const {
+    if (!entry.is_object()) throw Error(where(name) + ": its entry is not a JSON object");
+    TensorEntry parsed;
+    const auto dtype = entry.find("dtype");
+    if (dtype == entry.end() || !dtype->is_string()) throw Error(where(name) + ": 'dtype' is missing or not a string");
+    parsed.dtype = dtype->get<std::string>();
+    const auto shape = entry.find("shape");
+    if (shape == entry.end() || !shape->is_array()) throw Error(where(name) + ": 'shape' is missing or not a list");
+    for (const json& d : *shape) {
+      // is_number_unsigned: a JSON integer ≥ 0 that fits 64 bits (negatives, fractions and larger
+      // numbers parse as other kinds); bounded further so that a product of a few cannot overflow.
+      if (!d.is_number_unsigned() || d.get<std::uint64_t>() > (std::uint64_t{1} << 31)) {
+        throw Error(where(name) + ": shape " + shape->dump() + " is not a list of integers in [0, 2^31]");
+      }
+      parsed.shape.push_back(static_cast<long long>(d.get<std::uint64_t>()));
+    }
+    const auto offsets = entry.find("data_offsets");
+    if (offsets == entry.end() || !offsets->is_array() || offsets->size() != 2 || !(*offsets)[0].is_number_unsigned() ||
+        !(*offsets)[1].is_number_unsigned()) {
+      throw Error(where(name) + ": data_offsets " + (offsets == entry.end() ? std::string("missing") : offsets->dump()) +
+                  " are not two integers ≥ 0");
+    }
+    parsed.begin = (*offsets)[0].get<std::uint64_t>();
+    parsed.end = (*offsets)[1].get<std::uint64_t>();
+    if (parsed.begin > parsed.end) throw Error(where(name) + ": data_offsets " + offsets->dump() + " end before they begin");
+    if (parsed.end > data_size) {
+      throw Error(where(name) + " is truncated: its data ends at byte " + std::to_string(parsed.end) + " of the data section, which has " +
+                  std::to_string(data_size));
+    }
+    return parsed;
+  }
+
+  /// The tensors' extents, sorted, must cover [0, data_size) with neither gap nor overlap.
+  void check_tiling(std::uint64_t data_size) const {
+    std::vector<std::pair<const std::string*, const TensorEntry*>> sorted;
+    for (const auto& [name, t] : tensors) sorted.emplace_back(&name, &t);
+    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) {
+      return a.second->begin != b.second->begin ? a.second->begin < b.second->begin : a.second->end < b.second->end;
+    });
+    std::uint64_t covered = 0;
+    const std::string* previous = nullptr;
+    for (const auto& [name, t] : sorted) {
+      if (t->begin < covered) throw Error(where(*name) + " overlaps tensor '" + *previous + "'");
+      if (t->begin > covered) {
+        throw Error("weights file '" + path + "': bytes " + std::to_string(covered) + "–" + std::to_string(t->begin) +
+                    " of the data section belong to no tensor");
+      }
+      covered = t->end;
+      previous = name;
+    }
+    if (covered != data_size) {
+      throw Error("weights file '" + path + "': bytes " + std::to_string(covered) + "–" + std::to_string(data_size) +
+                  " of the data section belong to no tensor");
+    }
+  }
+
   /// A float32 tensor of the given shape, copied out.
   std::vector<float> tensor(const std::string& name, const std::vector<long long>& shape) const {
-    if (!header.contains(name)) throw Error(where(name) + " is missing");
-    const json& entry = header[name];
-    try {
-      const std::string dtype = entry.at("dtype").get<std::string>();
-      if (dtype != "F32") throw Error(where(name) + " has dtype " + dtype + ", expected F32");
-      const auto actual = entry.at("shape").get<std::vector<long long>>();
-      if (actual != shape) throw Error(where(name) + " has shape " + shape_string(actual) + ", expected " + shape_string(shape));
-      const auto offsets = entry.at("data_offsets").get<std::vector<std::uint64_t>>();
-      long long count = 1;
-      for (long long d : shape) count *= d;
-      if (offsets.size() != 2 || offsets[1] < offsets[0] || offsets[1] - offsets[0] != static_cast<std::uint64_t>(count) * 4) {
-        throw Error(where(name) + " has data offsets that do not match its shape");
-      }
-      if (data_start + offsets[1] > bytes.size()) {
-        throw Error(where(name) + " is truncated: its data ends at byte " + std::to_string(data_start + offsets[1]) +
-                    ", the file has " + std::to_string(bytes.size()));
-      }
-      std::vector<float> values(static_cast<std::size_t>(count));
-      std::memcpy(values.data(), bytes.data() + data_start + offsets[0], static_cast<std::size_t>(count) * 4);
-      for (float v : values) {
-        if (!std::isfinite(v)) throw Error(where(name) + " contains NaN or infinity");
-      }
-      return values;
-    } catch (const json::exception& error) {
-      throw Error(where(name) + ": malformed entry: " + error.what());
+    const auto found = tensors.find(name);
+    if (found == tensors.end()) throw Error(where(name) + " is missing");
+    const TensorEntry& t = found->second;
+    if (t.dtype != "F32") throw Error(where(name) + " has dtype " + t.dtype + ", expected F32");
+    if (t.shape != shape) throw Error(where(name) + " has shape " + shape_string(t.shape) + ", expected " + shape_string(shape));
+    // The expected shape comes from architecture metadata already bounded by load(): no overflow.
+    std::uint64_t count = 1;
+    for (long long d : shape) count *= static_cast<std::uint64_t>(d);
+    if (t.end - t.begin != count * 4) {
+      throw Error(where(name) + " has data_offsets [" + std::to_string(t.begin) + ", " + std::to_string(t.end) + "]: " +
+                  std::to_string(t.end - t.begin) + " bytes, its shape needs " + std::to_string(count * 4));
+    }
+    std::vector<float> values(static_cast<std::size_t>(count));
+    std::memcpy(values.data(), bytes.data() + data_start + t.begin, static_cast<std::size_t>(count) * 4);
+    for (float v : values) {
+      if (!std::isfinite(v)) throw Error(where(name) + " contains NaN or infinity");
+    }
+    used.insert(name);
+    return values;
+  }
+
+  /// After load() took what the architecture needs: a tensor left over means the file describes
+  /// another network than its metadata says.
+  void check_all_used() const {
+    for (const auto& [name, t] : tensors) {
+      if (used.count(name) == 0) throw Error(where(name) + " is not part of the network the metadata describes");
     }
   }
 
@@ -99,19 +188,37 @@ struct SafetensorsFile {
     if (it == metadata.end()) throw Error("weights file '" + path + "': metadata '" + key + "' is missing");
     return it->second;
   }
+  /// The whole string must be a decimal integer that fits an int ("30abc", " 30", "3e1" are refused).
   int meta_int(const std::string& key) const {
-    try {
-      return std::stoi(meta(key));
-    } catch (const std::logic_error&) {
-      throw Error("weights file '" + path + "': metadata '" + key + "' is not an integer: '" + meta(key) + "'");
+    const std::string text = meta(key);
+    int value = 0;
+    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (text.empty() || error != std::errc() || end != text.data() + text.size()) {
+      throw Error("weights file '" + path + "': metadata '" + key + "' is not an integer: '" + text + "'");
     }
+    return value;
   }
   std::vector<int> meta_ints(const std::string& key) const {
+    const std::string text = meta(key);
+    const auto refuse = [&] {
+      return Error("weights file '" + path + "': metadata '" + key + "' is not a JSON list of integers: '" + text + "'");
+    };
+    json list;
     try {
-      return json::parse(meta(key)).get<std::vector<int>>();
+      list = json::parse(text);
     } catch (const json::exception&) {
-      throw Error("weights file '" + path + "': metadata '" + key + "' is not a JSON list of integers: '" + meta(key) + "'");
+      throw refuse();
     }
+    if (!list.is_array()) throw refuse();
+    std::vector<int> values;
+    for (const json& v : list) {
+      if (!v.is_number_integer() || v.get<long long>() < std::numeric_limits<int>::min() ||
+          v.get<long long>() > std::numeric_limits<int>::max()) {
+        throw refuse();
+      }
+      values.push_back(static_cast<int>(v.get<long long>()));
+    }
+    return values;
   }
 };
 
@@ -171,6 +278,7 @@ DiscriminatorNetwork DiscriminatorNetwork::load(const std::string& path) {
     for (int l = 0; l < length; ++l) network.fc_weight_[l * in_channels + c] = w[c * length + l];
   }
   network.fc_bias_ = file.tensor("fc.bias", {1})[0];
+  file.check_all_used();
   network.use_kernel(available_kernels().front());
   return network;
 }

@@ -68,18 +68,18 @@ void DiscriminatorCost::check(const DiscriminatorNetwork& network) const {
     throw std::invalid_argument("DiscriminatorCost: the network was trained on motions drawn at edge_step " + step_text(trained_step) +
                                 ", the encoder draws at " + step_text(encoder_->edge_step()));
   }
+  // Key points by name: a network trained on the hand is no use on the wrist, however many there are.
   const auto links = meta.find("key_links");
-  if (links != meta.end()) {
-    std::vector<std::string> trained;
-    try {
-      trained = nlohmann::json::parse(links->second).get<std::vector<std::string>>();
-    } catch (const nlohmann::json::exception&) {
-      throw std::invalid_argument("DiscriminatorCost: metadata 'key_links' is not a JSON list of names");
-    }
-    if (trained.size() != static_cast<std::size_t>(encoder_->num_key_points())) {
-      throw std::invalid_argument("DiscriminatorCost: the network was trained on " + std::to_string(trained.size()) +
-                                  " key points, the encoder has " + std::to_string(encoder_->num_key_points()));
-    }
+  if (links == meta.end()) throw std::invalid_argument("DiscriminatorCost: the weights file names no 'key_links' (metadata)");
+  std::vector<std::string> trained;
+  try {
+    trained = nlohmann::json::parse(links->second).get<std::vector<std::string>>();
+  } catch (const nlohmann::json::exception&) {
+    throw std::invalid_argument("DiscriminatorCost: metadata 'key_links' is not a JSON list of names: '" + links->second + "'");
+  }
+  if (trained != encoder_->key_links()) {
+    throw std::invalid_argument("DiscriminatorCost: the network was trained on key links " + nlohmann::json(trained).dump() +
+                                ", the encoder uses " + nlohmann::json(encoder_->key_links()).dump());
   }
 }
 
