@@ -17,16 +17,30 @@ std::uint64_t next_encoder_id() {
   return next.fetch_add(1);
 }
 
-/// The drawn key points strictly inside edges, per thread: key = encoder id and the edge's two
-/// states, bit for bit. The values are a pure function of the key, so the memo never changes a
-/// result, only how often forward kinematics runs.
-/// State k of the `pieces` an edge a → b is drawn as (0 < k < pieces): a + (k / pieces)(b − a).
-/// The one rule for every drawn state, for the encoder's own paths and the planner's prefixes.
+/// Whether the edge a → b is drawn from a (else from b): the lexicographically smaller end, so that
+/// an edge and its reverse are drawn through the very same states, bit for bit.
+bool drawn_from_a(const double* a, const double* b, int dof) {
+  return std::lexicographical_compare(a, a + dof, b, b + dof) || std::equal(a, a + dof, b);
+}
+
+/// State k of the `pieces` an edge a → b is drawn as (0 < k < pieces): a + (k / pieces)(b − a),
+/// computed from the edge's smaller end (drawn_from_a). The one rule for every drawn state, for the
+/// encoder's own paths and the planner's prefixes.
 void edge_state(const double* a, const double* b, int k, int pieces, int dof, double* q) {
+  if (!drawn_from_a(a, b, dof)) {
+    std::swap(a, b);
+    k = pieces - k;
+  }
   const double t = static_cast<double>(k) / pieces;
   for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
 }
 
+/// The drawn key points strictly inside edges, per thread, in the order from the edge's smaller
+/// end: key = encoder id and the two states, smaller first, bit for bit — so a planner's candidate
+/// edge parent → new and the rewiring edge new → neighbour share an entry. The values are a pure
+/// function of the key, so the memo never changes a result, only how often forward kinematics runs.
+/// Two generations: when the newer fills up the older is dropped, so edges still in use (the
+/// tree's) survive and one-off candidates age out.
 struct EdgeMemo {
   struct Hash {
     std::size_t operator()(const std::vector<double>& key) const {
@@ -39,9 +53,25 @@ struct EdgeMemo {
       return static_cast<std::size_t>(h ^ (h >> 29));
     }
   };
-  static constexpr std::size_t kMaxEntries = 20000;  // ≈ 10–20 MB per thread on a 7-joint arm
-  std::unordered_map<std::vector<double>, std::vector<double>, Hash> entries;
+  using Entries = std::unordered_map<std::vector<double>, std::vector<double>, Hash>;
+  static constexpr std::size_t kMaxEntries = 20000;  // per generation: ≈ 10–20 MB per thread on a 7-joint arm
+  Entries newer, older;
   std::vector<double> key;
+
+  /// The entry for `key`, or null.
+  const std::vector<double>* find() {
+    if (const auto hit = newer.find(key); hit != newer.end()) return &hit->second;
+    const auto hit = older.find(key);
+    if (hit == older.end()) return nullptr;
+    return &insert(std::move(hit->second));  // still in use: keep it
+  }
+  const std::vector<double>& insert(std::vector<double> values) {
+    if (newer.size() >= kMaxEntries) {
+      older = std::move(newer);
+      newer = Entries();
+    }
+    return newer.insert_or_assign(key, std::move(values)).first->second;
+  }
 };
 
 }  // namespace
@@ -147,20 +177,27 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
     const double* b = a + dof;
     const int pieces = edge_pieces_of[i];
     if (pieces > 1) {
+      const bool forward = drawn_from_a(a, b, dof);
+      const double* from = forward ? a : b;
+      const double* to = forward ? b : a;
       memo.key.assign(1, static_cast<double>(id_));  // exact as a double below 2^53 encoders
-      memo.key.insert(memo.key.end(), a, a + 2 * dof);
-      auto found = memo.entries.find(memo.key);
-      if (found == memo.entries.end()) {
-        if (memo.entries.size() >= EdgeMemo::kMaxEntries) memo.entries.clear();
-        std::vector<double> inner(static_cast<std::size_t>(pieces - 1) * stride);
+      memo.key.insert(memo.key.end(), from, from + dof);
+      memo.key.insert(memo.key.end(), to, to + dof);
+      const std::vector<double>* inner = memo.find();
+      if (inner == nullptr) {
+        std::vector<double> drawn_inner(static_cast<std::size_t>(pieces - 1) * stride);
         for (int k = 1; k < pieces; ++k) {
-          edge_state(a, b, k, pieces, dof, q.data());
-          key_points_of(q.data(), inner.data() + static_cast<std::size_t>(k - 1) * stride);
+          edge_state(from, to, k, pieces, dof, q.data());
+          key_points_of(q.data(), drawn_inner.data() + static_cast<std::size_t>(k - 1) * stride);
         }
-        found = memo.entries.emplace(memo.key, std::move(inner)).first;
+        inner = &memo.insert(std::move(drawn_inner));
       }
-      std::copy(found->second.begin(), found->second.end(), out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
-      row += pieces - 1;
+      // Stored from the smaller end; an edge drawn the other way takes the rows in reverse.
+      for (int k = 1; k < pieces; ++k, ++row) {
+        const int stored = forward ? k - 1 : pieces - 1 - k;
+        std::copy_n(inner->begin() + static_cast<std::ptrdiff_t>(stored) * stride, stride,
+                    out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
+      }
     }
     std::copy(node_points + (i + 1) * stride, node_points + (i + 2) * stride, out.begin() + static_cast<std::ptrdiff_t>(row) * stride);
     ++row;
