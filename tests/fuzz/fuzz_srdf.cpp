@@ -24,14 +24,14 @@ const std::string& arm_urdf() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string srdf(reinterpret_cast<const char*>(data), size);
-  for (const bool by_group : {false, true}) {
-    advplan::RobotLoadOptions options;
-    options.srdf_xml = srdf;
-    if (by_group) options.group = "arm";
-    try {
-      advplan::fuzz::exercise(advplan::RobotModel::from_urdf_string(arm_urdf(), options));
-    } catch (const std::exception&) {
-    }
+  advplan::RobotLoadOptions options;
+  options.srdf_xml = srdf;
+  // One model per input (building the arm's collision geometry is most of an execution): the
+  // SRDF alone, or its "arm" group's chain, by the input's length, so the search meets both.
+  if (size % 2 == 1) options.group = "arm";
+  try {
+    advplan::fuzz::exercise(advplan::RobotModel::from_urdf_string(arm_urdf(), options));
+  } catch (const std::exception&) {
   }
   return 0;
 }

@@ -6,8 +6,9 @@
 C++ readers (URDF, SRDF, safetensors) are libFuzzer binaries built with Clang, ASan and UBSan in
 build/fuzz; the Python motion capture readers (BVH, ASF, AMC) run under atheris. Seed corpora come
 from the real files (data/, ../shared/data, an exported discriminator) and are built in
-build/fuzz/corpus; every input that once crashed a target is kept in tests/fuzz/regressions/<target>/
-and replayed first. Targets run two at a time (the machine's cores).
+build/fuzz/corpus; every input that once crashed a target, and the hand-made bad inputs, are kept in
+tests/fuzz/regressions/<target>/ and replayed first. The C++ targets mutate with a dictionary of their
+format's keywords and boundary numbers (tests/fuzz/dict/). Targets run two at a time (the machine's cores).
 """
 
 from __future__ import annotations
@@ -32,6 +33,11 @@ REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("ADVPLAN_SHARED_DATA", REPO.parent / "shared" / "data"))
 BUILD = REPO / "build" / "fuzz"
 REGRESSIONS = Path(__file__).resolve().parent / "regressions"
+#: libFuzzer dictionaries (<target>.dict): the formats' keywords and boundary numbers, so that
+#: mutations build headers and tags rather than waiting for them to appear byte by byte.
+DICTIONARIES = Path(__file__).resolve().parent / "dict"
+#: What libFuzzer names the inputs it reports.
+FINDINGS = ("crash-", "leak-", "timeout-", "oom-")
 CPP_TARGETS = ("urdf", "srdf", "safetensors")
 PY_TARGETS = ("bvh", "asf", "amc")
 #: Inputs larger than this are not generated (the seeds are cut to it): parsers' edge cases live in
@@ -134,8 +140,10 @@ def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int) -> dict:
     artifacts.mkdir(parents=True)
     work = BUILD / "work" / target  # new inputs go here, the seeds stay as they are
     work.mkdir(parents=True, exist_ok=True)
+    dictionary = DICTIONARIES / f"{target}.dict"
+    options = [f"-dict={dictionary}"] if dictionary.is_file() else []
     start = time.perf_counter()
-    result = subprocess.run(command(target, str(work), str(corpus), f"-runs={runs}", f"-max_total_time={seconds}",
+    result = subprocess.run(command(target, str(work), str(corpus), *options, f"-runs={runs}", f"-max_total_time={seconds}",
                                     f"-max_len={MAX_LEN}", f"-seed={seed}", "-timeout=20", "-rss_limit_mb=4096", "-print_final_stats=1",
                                     f"-artifact_prefix={artifacts}/"),
                             capture_output=True, text=True, check=False)
@@ -144,12 +152,13 @@ def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int) -> dict:
     executions = [int(m) for m in re.findall(r"stat::number_of_executed_units:\s*(\d+)", log)]
     coverage = [int(m) for m in re.findall(r"cov: (\d+)", log)]
     features = [int(m) for m in re.findall(r"ft: (\d+)", log)]
-    crashes = sorted(p.name for p in artifacts.iterdir() if p.name.startswith(("crash-", "leak-", "timeout-", "oom-")))
+    crashes = sorted(p.name for p in artifacts.iterdir() if p.name.startswith(FINDINGS))
     return {"target": target, "engine": "libFuzzer" if target in CPP_TARGETS else "atheris",
             "executions": executions[-1] if executions else 0,
             "coverage_edges": max(coverage) if coverage else 0, "features": max(features) if features else 0,
             "seconds": round(time.perf_counter() - start, 1), "exit_code": result.returncode,
-            "crash_inputs": crashes, "seed_files": len(list(corpus.iterdir()))}
+            "crash_inputs": crashes, "seed_files": len(list(corpus.iterdir())),
+            "dictionary": dictionary.name if options else None}
 
 
 def main() -> int:
@@ -168,7 +177,8 @@ def main() -> int:
     with ThreadPoolExecutor(max_workers=2) as pool:
         rows = list(pool.map(lambda t: fuzz(t, corpora[t], args.runs, args.seconds, args.seed), args.targets))
     for row in rows:
-        kept = {p.name for p in (REGRESSIONS / row["target"]).glob("*")}
+        # regressions/ also keeps hand-made bad inputs (tools/make-bad-weights.py); crashes are libFuzzer's names.
+        kept = {p.name for p in (REGRESSIONS / row["target"]).glob("*") if p.name.startswith(FINDINGS)}
         row["crashes_found"] = len(kept | set(row["crash_inputs"]))  # ever found: kept ones and new ones
         row["crashes_open"] = open_regressions[row["target"]] + len(row["crash_inputs"])
         print(f"{row['target']:12s} {row['engine']:9s} {row['executions']:>9,} executions {row['seconds']:>6.0f} s  "
