@@ -41,32 +41,38 @@ class SphereSettings:
     heldout_starts: int = 3
     #: Held-out goal positions: drawn uniformly in the box around the goal line widened by
     #: heldout_spread (m) on every side, so most lie off the line the training goals are on.
-    heldout_goals: int = 5
+    heldout_goals: int = 8
     heldout_spread: float = 0.06
     goal_set_size: int = 8
     check_resolution: float = 0.01
+    #: The demonstrator keeps this clearance (m) from the sphere: demonstrations (and the starts and
+    #: goal sets, so that they can) are planned around a sphere this much larger. Success is judged
+    #: on the sphere itself. With none, the demonstrations are RRT*-optimal and graze the sphere
+    #: (a fifth of them pass within 1 cm), so a planner that matches them to the centimetre still
+    #: touches it half the time.
+    clearance: float = 0.03
     #: r draws every edge at this joint-space step (rad) before encoding (MotionEncoder.edge_step).
     edge_step: float = 0.15
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=5.0,
         # Chosen on the default placement's training queries (README, "Iterations that hold"):
         # D trains on every drawn state's prefix, half the fakes' weight stays on the naive
-        # motions, the cost averages the last three networks, and D gets at least 300 gradient
-        # steps however few the prefixes.
-        every_state=True, naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
+        # motions, and D gets at least 300 gradient steps however few the prefixes. (With the
+        # demonstrations' clearance, averaging the last networks' φ no longer helps: ensemble 1.)
+        every_state=True, naive_fake_share=0.5, training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
-        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "neighbour_radius": 1.5}))
+        planner={"max_iterations": 1200, "range": 0.5, "resolution": 0.02, "neighbour_radius": 1.5}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=3,
+        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5,
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
-        return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=2, goal_set_size=4, check_resolution=0.02,
+        return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=4, goal_set_size=4, check_resolution=0.02,
                    loop=loop)
 
 
@@ -81,21 +87,25 @@ class SphereExperiment:
         self.run_dir = Path(run)
         self.arm = advplan.human_arm()
         self.free = free_world()
-        self.with_sphere = advplan.CollisionWorld(self.arm)
-        self.with_sphere.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius), np.array(settings.sphere_centre))
+        if settings.clearance < 0:
+            raise ValueError(f"SphereSettings.clearance must be ≥ 0 m, got {settings.clearance}")
+        # What the demonstrator plans in: the sphere grown by the clearance it keeps.
+        self.demonstrator = advplan.CollisionWorld(self.arm)
+        self.demonstrator.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius + settings.clearance),
+                                       np.array(settings.sphere_centre))
         # Success is judged against the sphere alone (limits and self-collision hold by planning).
         self.sphere_only = advplan.CollisionWorld(self.arm, self_collision=False)
         self.sphere_only.add_obstacle("sphere", advplan.Shape.sphere(settings.sphere_radius), np.array(settings.sphere_centre))
 
     # ---- the scene ----
     def starts(self, count: int, seed: int) -> list[np.ndarray]:
-        """Arm down at the side, varied: seeded, valid with the sphere."""
+        """Arm down at the side, varied: seeded, valid for the demonstrator."""
         rng = np.random.default_rng(seed)
         base = np.array([1.2, 0.2, 0.0, 0.3, 0.0, 0.0, 0.0])
         found: list[np.ndarray] = []
         while len(found) < count:
             q = np.clip(base + rng.normal(0, [0.2, 0.25, 0.3, 0.2, 0.2, 0.3, 0.3]), self.arm.lower_limits, self.arm.upper_limits)
-            if self.with_sphere.is_valid(q):
+            if self.demonstrator.is_valid(q):
                 found.append(q)
         return found
 
@@ -112,11 +122,11 @@ class SphereExperiment:
 
     def goal_set(self, position: np.ndarray, seed: int) -> np.ndarray:
         """Hand at `position` (any orientation): shoulder_2 spread over its range, IK for the rest,
-        valid *with* the sphere, so that success is possible."""
+        valid for the demonstrator (clear of the sphere), so that success is possible."""
         target = np.eye(4)
         target[:3, 3] = position
         ik = advplan.IkSettings(orientation=False, seed=seed)
-        return advplan.sample_goal_set(self.with_sphere, "hand", target, "shoulder_2", self.settings.goal_set_size, ik)
+        return advplan.sample_goal_set(self.demonstrator, "hand", target, "shoulder_2", self.settings.goal_set_size, ik)
 
     def queries(self, starts: list[np.ndarray], positions: np.ndarray, seed: int) -> list[Query]:
         sets = [self.goal_set(p, seed + i) for i, p in enumerate(positions)]
@@ -185,14 +195,14 @@ class SphereExperiment:
         return summary
 
     def demonstrations(self, name: str, queries: list[Query], seed: int, resume: bool) -> list[np.ndarray]:
-        """Paths planned *with* the sphere (kept in the run folder: a resumed run loads them)."""
+        """Paths planned around the sphere, keeping the clearance (kept in the run folder: a resumed run loads them)."""
         s = self.settings
         file = self.run_dir / name
         if resume and file.is_file():
             return load_paths(file)
         planner = advplan.RrtStarSettings(**s.loop.planner)
         planner.seed = seed
-        results = advplan.plan_many([advplan.PlanningProblem(self.with_sphere, q.start, q.goals, goal_tolerance=s.loop.goal_tolerance)
+        results = advplan.plan_many([advplan.PlanningProblem(self.demonstrator, q.start, q.goals, goal_tolerance=s.loop.goal_tolerance)
                                      for q in queries], planner, threads=s.loop.threads)
         paths = [r.path for r in results if r.status == advplan.PlanStatus.exact]
         save_paths(file, paths)
