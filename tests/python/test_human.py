@@ -143,7 +143,8 @@ def test_retargeting_reaches_the_scaled_elbow_and_wrist(shared_data: Path, tmp_p
     experiment = X.HumanExperiment(X.HumanSettings.quick(), shared_data / "cmu-mocap", tmp_path / "run")
     motions = H.load_arm_motions(shared_data / "cmu-mocap", subjects=("06",), cache_dir=tmp_path, progress=False)
     subset = motions.select(range(0, len(motions), max(1, len(motions) // 20)))
-    queries, kept = experiment.queries(subset, seed=0)
+    experiment.settings.goal = "configuration"
+    queries, kept, _ = experiment.queries(subset, seed=0)
     assert len(kept) >= 0.8 * len(subset)
     for query, i in zip(queries, kept):
         scaled = experiment.scaled(subset.points[i][[0, -1]])
@@ -157,6 +158,49 @@ def test_retargeting_reaches_the_scaled_elbow_and_wrist(shared_data: Path, tmp_p
     elbow, hand = experiment.rmse(human, line)
     assert elbow >= 0 and hand > 0
     assert experiment.rmse(experiment.plan_key_points(line), line) == pytest.approx((0.0, 0.0), abs=1e-9)
+
+
+def test_swivel_angle_of_known_arms() -> None:
+    shoulder, wrist = np.zeros(3), np.array([0.5, 0.0, 0.0])
+    hanging, turned = np.array([0.25, 0.0, -0.1]), np.array([0.25, 0.1, 0.0])  # elbow below; turned a quarter about +x
+    angles = X.swivel_angle(np.stack([np.stack([shoulder, e, wrist]) for e in (hanging, turned)]))
+    np.testing.assert_allclose(np.degrees(angles), [0.0, 90.0], atol=1e-9)
+    up = np.stack([np.zeros(3), np.array([0.0, 0.1, 0.2]), np.array([0.0, 0.0, 0.5])])  # vertical axis: +x is the zero
+    assert np.degrees(X.swivel_angle(up)) == pytest.approx(90.0)
+    assert np.degrees(X.wrap_angle(np.radians(350.0))) == pytest.approx(-10.0)
+
+
+def test_hand_goal_sets_spread_the_swivel_and_never_hold_the_human_posture(shared_data: Path, tmp_path: Path) -> None:
+    settings = X.HumanSettings.quick()
+    experiment = X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run")
+    motions = H.load_arm_motions(shared_data / "cmu-mocap", subjects=("06",), cache_dir=tmp_path, progress=False)
+    subset = motions.select(range(0, len(motions), max(1, len(motions) // 10)))
+    retargeted = experiment.queries(subset, seed=0)
+    assert len(retargeted.kept) >= 0.8 * len(subset)
+    arm = experiment.arm
+    grid = 2 * np.pi * np.arange(settings.goal_set_size) / settings.goal_set_size - np.pi
+    for query, i, human_goal in zip(*retargeted, strict=True):
+        wrist = experiment.scaled(subset.points[i][[-1]])[0, 2]
+        assert len(query.goals) >= settings.goal_set_size // 4
+        points = np.stack([arm.link_positions(q, X.KEY_LINKS) for q in query.goals])
+        np.testing.assert_allclose(points[:, 2], np.broadcast_to(wrist, points[:, 2].shape), atol=settings.retarget_tolerance)
+        # Each goal's elbow sits at one of the grid's swivel angles, each angle at most once.
+        angles = X.swivel_angle(points)
+        nearest = np.argmin(np.abs(X.wrap_angle(angles[:, None] - grid[None])), axis=1)
+        assert len(set(nearest)) == len(nearest)
+        assert np.degrees(np.abs(X.wrap_angle(angles - grid[nearest]))).max() < 10
+        assert np.linalg.norm(query.goals - human_goal, axis=1).min() > 1e-3  # the human's posture is not given away
+
+
+def test_unseen_subjects_are_test_motions_only() -> None:
+    trials = ["01_01", "01_02", "01_03", "05_01", "05_02", "06_01", "06_02", "06_03"]
+    motions = H.ArmMotions([np.zeros((2, 3, 3))] * len(trials), trials, ["right"] * len(trials), [0] * len(trials),
+                           [120.0] * len(trials), [""] * len(trials), H.MotionSettings())
+    train, test = X.split_trials(motions, 1 / 3, seed=0, test_subjects=("6",))
+    assert not {motions.subject(i) for i in train} & {"06"}
+    assert {i for i in test if motions.subject(i) == "06"} == {5, 6, 7}
+    assert {motions.subject(i) for i in test} >= {"01", "05", "06"}  # the others still hold out trials
+    assert set(train) | set(test) == set(range(len(trials))) and not set(train) & set(test)
 
 
 def test_quick_human_run(shared_data: Path, tmp_path: Path) -> None:

@@ -1,13 +1,17 @@
 """Learning to move like a human from the CMU motion capture database (Virga et al. 2018, Section IV-B).
 
-Arm motions (advplan.human_motion) are split by trial into training and unseen test motions. Each
-motion becomes a planning query for the human arm: start and goal configurations by inverse
-kinematics on the motion's first and last elbow and wrist positions, scaled to the arm's segment
-lengths (directions kept). The training motions are the demonstrations and their start/goal pairs the
+Arm motions (advplan.human_motion) are split by trial (and optionally by subject) into training and
+unseen test motions. Each motion becomes a planning query for the human arm: the start configuration
+by inverse kinematics on the motion's first elbow and wrist positions, scaled to the arm's segment
+lengths (directions kept); the goal, in the paper's "hand" mode, is the last wrist position as a goal
+set over the elbow's swivel (the planner chooses the posture), or in "configuration" mode the human's
+own last configuration. The training motions are the demonstrations and their start/goal pairs the
 loop's queries. At the evaluated iterations every test motion is planned with that iteration's cost and
 compared with the human motion: RMSE of the elbow and of the hand (the wrist, where our key-point
-chain ends) positions, both paths resampled to 30 points by their key-point arc length. Baselines:
-straight-line joint interpolation and naive RRT* (iteration 0).
+chain ends) positions, both paths resampled to 30 points by their key-point arc length, the elbow
+and wrist errors at the goal and the elbow's swivel angle about the shoulder–wrist axis. Baselines:
+straight joint lines (to the nearest goal, to the posture of a hand-crafted rule, to the human's own
+goal configuration as the floor) and naive RRT* (iteration 0).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,6 +42,15 @@ class HumanSettings:
     motion: H.MotionSettings = field(default_factory=H.MotionSettings)
     #: Only these subjects ("01", …); None: every subject in the database.
     subjects: tuple[str, ...] | None = None
+    #: "hand" (the paper's): the goal is the human's final wrist position, given to the planner as a
+    #: goal set that spreads the elbow's swivel about the shoulder–wrist axis, so the planner chooses
+    #: the arm's posture. "configuration": the human's own goal configuration (the posture given away).
+    goal: str = "hand"
+    #: Swivel angles tried per hand goal (evenly spaced over the circle; the valid ones are kept).
+    goal_set_size: int = 16
+    #: Subjects whose motions are test motions only (none of their trials is trained on), reported
+    #: apart from the held-out trials of the other subjects.
+    test_subjects: tuple[str, ...] = ()
     #: Share of each subject's trials held out as unseen test motions (whole trials, seeded).
     test_fraction: float = 1 / 3
     max_test_motions: int = 600
@@ -82,16 +95,21 @@ def world() -> advplan.CollisionWorld:
     return advplan.CollisionWorld(advplan.human_arm())
 
 
-def split_trials(motions: H.ArmMotions, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def split_trials(motions: H.ArmMotions, fraction: float, seed: int,
+                 test_subjects: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
     """Indices of training and test motions: per subject, a seeded `fraction` of its trials (at
-    least one if it has two or more) is held out whole, so no test motion shares a trial with training."""
+    least one if it has two or more) is held out whole, so no test motion shares a trial with
+    training; every trial of the test_subjects is a test trial."""
     rng = np.random.default_rng(seed)
+    unseen = {f"{int(subject):02d}" for subject in test_subjects}
     test_trials: set[str] = set()
     by_subject: dict[str, list[str]] = {}
     for trial in sorted(set(motions.trials)):
         by_subject.setdefault(trial.split("_")[0], []).append(trial)
-    for trials in by_subject.values():
-        if len(trials) >= 2:
+    for subject, trials in by_subject.items():
+        if subject in unseen:
+            test_trials.update(trials)
+        elif len(trials) >= 2:
             count = max(1, round(fraction * len(trials)))
             test_trials.update(rng.choice(trials, size=count, replace=False).tolist())
     is_test = np.array([t in test_trials for t in motions.trials])
@@ -140,19 +158,49 @@ class HumanExperiment:
         reached = self.arm.link_positions(q, ["elbow", "wrist"])
         return q, float(max(np.linalg.norm(reached[0] - elbow), np.linalg.norm(reached[1] - wrist)))
 
-    def queries(self, motions: H.ArmMotions, seed: int) -> tuple[list[Query], list[int]]:
-        """A query per motion whose start and goal retarget within the tolerance and are valid; with
-        the indices of the motions kept."""
-        queries, kept = [], []
+    def hand_goal_set(self, wrist: np.ndarray, seed: int) -> np.ndarray:
+        """Configurations that put the wrist at `wrist` with the elbow at goal_set_size swivel angles
+        evenly spaced over the circle (the elbow's only freedom once the wrist is placed; IK as in
+        `configuration`), the valid ones that reach within retarget_tolerance. Made from the wrist
+        position alone: the human's own elbow, and so its goal configuration, is not used."""
+        axis = wrist - self.shoulder
+        distance = float(np.linalg.norm(axis))
+        n = axis / distance
+        # The elbow's circle: centre along the axis, radius from the two segment lengths.
+        along = (self.upper_arm ** 2 - self.forearm ** 2 + distance ** 2) / (2 * distance)
+        radius = float(np.sqrt(max(self.upper_arm ** 2 - along ** 2, 0.0)))
+        reference = swivel_reference(n)
+        side = np.cross(n, reference)
+        goals = []
+        for k in range(self.settings.goal_set_size):
+            angle = 2 * np.pi * k / self.settings.goal_set_size - np.pi
+            elbow = self.shoulder + along * n + radius * (np.cos(angle) * reference + np.sin(angle) * side)
+            q, error = self.configuration(elbow, wrist, seed + k)
+            if error <= self.settings.retarget_tolerance and self.world.is_valid(q):
+                goals.append(q)
+        return np.array(goals).reshape(-1, self.arm.dof)
+
+    def queries(self, motions: H.ArmMotions, seed: int) -> Retargeted:
+        """A query per motion whose start and (human) goal configuration retarget within the
+        tolerance and are valid — with the goal as settings.goal says (a hand goal needs at least
+        one valid posture) — with the indices of the motions kept and the human goal configurations."""
+        if self.settings.goal not in GOAL_MODES:
+            raise ValueError(f"HumanSettings.goal must be one of {GOAL_MODES}, got {self.settings.goal!r}")
+        queries, kept, human_goals = [], [], []
         for i, points in enumerate(motions.points):
             ends = self.scaled(points[[0, -1]])
             start, start_error = self.configuration(ends[0, 1], ends[0, 2], seed + 2 * i)
             goal, goal_error = self.configuration(ends[1, 1], ends[1, 2], seed + 2 * i + 1)
-            if max(start_error, goal_error) <= self.settings.retarget_tolerance and self.world.is_valid(start) \
-                    and self.world.is_valid(goal):
-                queries.append(Query(start, goal[None]))
+            if max(start_error, goal_error) > self.settings.retarget_tolerance or not self.world.is_valid(start) \
+                    or not self.world.is_valid(goal):
+                continue
+            goals = goal[None] if self.settings.goal == "configuration" else \
+                self.hand_goal_set(ends[1, 2], seed + 1_000_003 * (i + 1))
+            if len(goals):
+                queries.append(Query(start, goals))
                 kept.append(i)
-        return queries, kept
+                human_goals.append(goal)
+        return Retargeted(queries, kept, human_goals)
 
     def sparse(self, points: np.ndarray) -> np.ndarray:
         """A demonstration redrawn with states demonstration_step_m apart (see HumanSettings)."""
@@ -188,17 +236,51 @@ class HumanExperiment:
     def rmse(self, human: np.ndarray, path: np.ndarray) -> tuple[float, float]:
         """RMSE (m) of elbow and wrist between a scaled human motion and a plan, both resampled to
         rmse_points by key-point arc length."""
+        figures = self.compare(human, path)
+        return figures["rmse_elbow_m"], figures["rmse_hand_m"]
+
+    def compare(self, human: np.ndarray, path: np.ndarray) -> dict[str, float]:
+        """What a person sees, human motion vs. plan (both resampled to rmse_points by key-point arc
+        length): elbow and wrist RMSE (m); elbow and wrist error at the goal (m); the swivel angle's
+        error at the goal and its RMS along the motion (degrees)."""
         a = resample_by_arc_length(human, self.settings.rmse_points)
         b = resample_by_arc_length(self.plan_key_points(path), self.settings.rmse_points)
         error = np.linalg.norm(a - b, axis=2)  # (points, key points)
         rms = np.sqrt((error ** 2).mean(axis=0))
-        return float(rms[1]), float(rms[2])
+        swivel = np.degrees(np.abs(wrap_angle(swivel_angle(a) - swivel_angle(b))))
+        return {"rmse_elbow_m": float(rms[1]), "rmse_hand_m": float(rms[2]), "goal_elbow_error_m": float(error[-1, 1]),
+                "goal_hand_error_m": float(error[-1, 2]), "swivel_error_deg": float(swivel[-1]),
+                "swivel_rms_deg": float(np.sqrt((swivel ** 2).mean()))}
 
     def rmse_summary(self, humans: list[np.ndarray], paths: list[np.ndarray]) -> dict[str, float]:
-        """Mean (and median) over the motions; a motion without a plan counts as its straight line."""
-        pairs = np.array([self.rmse(h, p) for h, p in zip(humans, paths)])
-        return {"rmse_elbow_m": float(pairs[:, 0].mean()), "rmse_hand_m": float(pairs[:, 1].mean()),
-                "rmse_elbow_median_m": float(np.median(pairs[:, 0])), "rmse_hand_median_m": float(np.median(pairs[:, 1]))}
+        """Every figure of `compare`: mean and median over the motions (<figure>, <figure>_median)."""
+        rows = [self.compare(h, p) for h, p in zip(humans, paths, strict=True)]
+        summary = {}
+        for figure in rows[0]:
+            values = np.array([r[figure] for r in rows])
+            summary[figure] = float(values.mean())
+            summary[figure.replace("_m", "_median_m") if figure.endswith("_m") else f"{figure}_median"] = float(np.median(values))
+        return summary
+
+    def baselines(self, humans: list[np.ndarray], queries: list[Query], human_goals: list[np.ndarray]) -> dict[str, Any]:
+        """Straight joint lines from the start to a goal each baseline picks: the goal of the set
+        nearest in joint space ("straight_line"); the one with the elbow lowest ("elbow_low": the
+        minimum-potential-energy posture rule, which keeps the upper arm hanging as far as the hand
+        goal allows); the human's own goal configuration ("oracle", the floor)."""
+        def line(pick) -> list[np.ndarray]:
+            return [np.stack([q.start, pick(q, g)]) for q, g in zip(queries, human_goals, strict=True)]
+
+        def nearest(q: Query, _) -> np.ndarray:
+            return q.goals[np.argmin(np.linalg.norm(q.goals - q.start, axis=1))]
+
+        def elbow_low(q: Query, _) -> np.ndarray:
+            return q.goals[np.argmin([self.arm.link_positions(goal, ["elbow"])[0, 2] for goal in q.goals])]
+
+        out = {"straight_line": self.rmse_summary(humans, line(nearest)),
+               "oracle": self.rmse_summary(humans, line(lambda q, g: g))}
+        if self.settings.goal == "hand":
+            out["elbow_low"] = self.rmse_summary(humans, line(elbow_low))
+        return out
 
     # ---- the run ----
     def run(self, resume: bool = False, progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
@@ -214,7 +296,7 @@ class HumanExperiment:
         stages["motion_capture_s"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        train_index, test_index = split_trials(motions, s.test_fraction, s.seed)
+        train_index, test_index = split_trials(motions, s.test_fraction, s.seed, s.test_subjects)
         rng = np.random.default_rng(s.seed + 1)
         if len(test_index) > s.max_test_motions:
             test_index = np.sort(rng.choice(test_index, s.max_test_motions, replace=False))
@@ -222,9 +304,17 @@ class HumanExperiment:
         query_pool = np.arange(len(train))
         if s.max_training_queries is not None and len(train) > s.max_training_queries:
             query_pool = np.sort(rng.choice(len(train), s.max_training_queries, replace=False))
-        train_queries, _ = self.queries(train.select(query_pool), s.seed)
-        test_queries, test_kept = self.queries(test, s.seed + 100_000)
-        test_humans = [self.scaled(test.points[i]) for i in test_kept]
+        train_queries = self.queries(train.select(query_pool), s.seed).queries
+        retargeted = self.queries(test, s.seed + 100_000)
+        test_queries = retargeted.queries
+        test_humans = [self.scaled(test.points[i]) for i in retargeted.kept]
+        unseen = {f"{int(subject):02d}" for subject in s.test_subjects}
+        # The test motions in groups: all of them, and (with test_subjects) the held-out trials of
+        # the training subjects apart from the motions of the unseen subjects.
+        groups = {"all": np.arange(len(test_queries))}
+        if unseen:
+            of_unseen = np.array([test.subject(i) in unseen for i in retargeted.kept], dtype=bool)
+            groups.update(heldout_trials=np.flatnonzero(~of_unseen), unseen_subjects=np.flatnonzero(of_unseen))
         self.run_dir.mkdir(parents=True, exist_ok=True)
         save_paths(self.run_dir / "test_motions.npz", test_humans)  # for the figures, redrawn from the folder
         stages["retargeting_s"] = time.perf_counter() - t
@@ -232,16 +322,28 @@ class HumanExperiment:
             raise ValueError(f"{self.database}: no motion retargets within {s.retarget_tolerance} m "
                              f"({len(train)} training, {len(test)} test motions)")
 
-        straight = self.rmse_summary(test_humans, [np.stack([q.start, q.goals[0]]) for q in test_queries])
+        def grouped(summarise) -> dict[str, Any]:
+            """summarise(indices) for all test motions, and per group beside it."""
+            out = summarise(groups["all"])
+            for name, indices in groups.items():
+                if name != "all":
+                    out[name] = summarise(indices) if len(indices) else {}
+            return out
+
+        baselines = grouped(lambda ix: self.baselines([test_humans[i] for i in ix], [test_queries[i] for i in ix],
+                                                      [retargeted.human_goals[i] for i in ix]))
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             if iteration not in s.evaluate_iterations and iteration != s.loop.iterations:
                 return {}
             t = time.perf_counter()
             planned = plan(test_queries)
-            paths = [r.path if len(r.path) >= 2 else np.stack([q.start, q.goals[0]]) for r, q in zip(planned, test_queries)]
+            # A test query without a plan counts as the straight line to its nearest goal.
+            paths = [r.path if len(r.path) >= 2 else
+                     np.stack([q.start, q.goals[np.argmin(np.linalg.norm(q.goals - q.start, axis=1))]])
+                     for r, q in zip(planned, test_queries)]
             save_paths(folder / "test_paths.npz", paths)
-            record = self.rmse_summary(test_humans, paths)
+            record = grouped(lambda ix: self.rmse_summary([test_humans[i] for i in ix], [paths[i] for i in ix]))
             record["test_solved"] = float(np.mean([r.status == advplan.PlanStatus.exact for r in planned]))
             record["evaluate_seconds"] = time.perf_counter() - t
             return record
@@ -258,7 +360,9 @@ class HumanExperiment:
             "motions": len(motions), "trials": len(set(motions.trials)),
             "training_motions": len(train), "test_motions": len(test), "training_queries": len(train_queries),
             "test_queries": len(test_queries), "demonstration_samples": len(loop.real),
-            "baselines": {"straight_line": straight}, "stages": stages,
+            "goal_mode": s.goal, "test_subjects": sorted(unseen),
+            "test_groups": {name: len(indices) for name, indices in groups.items()},
+            "baselines": baselines, "stages": stages,
             "wall_time_s": time.perf_counter() - wall, "iterations": iterations,
         }
         write_json(self.run_dir / "results.json", summary)
@@ -306,6 +410,50 @@ class HumanExperiment:
         plt.close(figure)
 
 
+GOAL_MODES = ("hand", "configuration")
+
+
+class Retargeted(NamedTuple):
+    """Planning queries made from motions (HumanExperiment.queries)."""
+
+    queries: list[Query]
+    kept: list[int]                #: the motion each query is made from
+    human_goals: list[np.ndarray]  #: the human's own goal configuration per query (the oracle's goal)
+
+
+def swivel_reference(axis: np.ndarray) -> np.ndarray:
+    """The zero of the swivel angle about a unit shoulder → wrist axis: straight down (−z) projected
+    onto the plane normal to the axis (the elbow hanging), or forward (+x) when the axis is vertical."""
+    for direction in (np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])):
+        reference = direction - (direction @ axis) * axis
+        norm = np.linalg.norm(reference)
+        if norm > 1e-6:
+            return reference / norm
+    raise ValueError("swivel_reference: the axis is not a unit vector")
+
+
+def swivel_angle(points: np.ndarray) -> np.ndarray:
+    """The elbow's swivel angle (radians, in (−π, π]) about the shoulder → wrist axis, for key points
+    (..., 3, 3) = shoulder, elbow, wrist: 0 with the elbow hanging (swivel_reference), positive turning
+    the elbow about the axis by the right-hand rule."""
+    points = np.asarray(points, dtype=float)
+    flat = points.reshape(-1, 3, 3)
+    angles = np.empty(len(flat))
+    for i, (shoulder, elbow, wrist) in enumerate(flat):
+        axis = wrist - shoulder
+        axis = axis / np.linalg.norm(axis)
+        reference = swivel_reference(axis)
+        offset = elbow - shoulder
+        offset = offset - (offset @ axis) * axis
+        angles[i] = np.arctan2(np.cross(reference, offset) @ axis, reference @ offset)
+    return angles.reshape(points.shape[:-2])
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles (radians) wrapped into [−π, π)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
 def subdivide(path: np.ndarray, step: float) -> np.ndarray:
     """A joint-space path with every edge cut into equal pieces no longer than `step`."""
     parts = [path[:1]]
@@ -326,23 +474,48 @@ def resample_by_arc_length(points: np.ndarray, count: int) -> np.ndarray:
     return np.stack([np.interp(targets, arc, flat[:, c]) for c in range(flat.shape[1])], axis=1).reshape(count, *points.shape[1:])
 
 
+BASELINE_NAMES = {"straight_line": "straight joint line (to the nearest goal)",
+                  "elbow_low": "elbow as low as possible (minimum potential energy), straight line",
+                  "oracle": "the human's own goal configuration, straight line (floor)"}
+
+
 def table(summary: dict[str, Any]) -> str:
-    straight = summary["baselines"]["straight_line"]
-    lines = ["| method | elbow RMSE (m) | hand RMSE (m) | elbow, paper | hand, paper | test solved | D val. accuracy |",
-             "|---|---:|---:|---:|---:|---:|---:|",
-             f"| straight-line joint interpolation | {straight['rmse_elbow_m']:.3f} | {straight['rmse_hand_m']:.3f} | – | – | – | – |"]
+    """The test motions' figures per method: baselines, naive RRT*, the evaluated iterations; one
+    table for all test motions and, with test subjects, one per group."""
     last = summary["iterations"][-1]["iteration"]
-    for record in summary["iterations"]:
-        if "rmse_elbow_m" not in record:
-            continue
-        i = record["iteration"]
-        name = "naive RRT* (iteration 0)" if i == 0 else f"iteration {i}"
-        paper = "naive" if i == 0 else "learned" if i == last else None
-        elbow = f"{PAPER_RMSE['elbow'][paper]:.3f}" if paper else "–"
-        hand = f"{PAPER_RMSE['hand'][paper]:.3f}" if paper else "–"
-        accuracy = f"{record['val_accuracy']:.2%}" if "val_accuracy" in record else "–"
-        lines.append(f"| {name} | {record['rmse_elbow_m']:.3f} | {record['rmse_hand_m']:.3f} | {elbow} | {hand} | "
-                     f"{record['test_solved']:.0%} | {accuracy} |")
+
+    def rows(pick) -> list[str]:
+        lines = [("| method | elbow RMSE (m) | hand RMSE (m) | elbow at goal (m) | swivel at goal (°) | swivel RMS (°) | "
+                 "elbow, paper | D val. AUC |"), "|---|---:|---:|---:|---:|---:|---:|---:|"]
+
+        def line(name: str, figures: dict[str, float], paper: str = "–", auc: str = "–") -> str:
+            if not figures:
+                return f"| {name} | – | – | – | – | – | {paper} | {auc} |"
+            return (f"| {name} | {figures['rmse_elbow_m']:.3f} | {figures['rmse_hand_m']:.3f} | {figures['goal_elbow_error_m']:.3f} | "
+                    f"{figures['swivel_error_deg']:.1f} | {figures['swivel_rms_deg']:.1f} | {paper} | {auc} |")
+
+        for key, name in BASELINE_NAMES.items():
+            if key in summary["baselines"]:
+                lines.append(line(name, pick(summary["baselines"][key])))
+        for record in summary["iterations"]:
+            if "rmse_elbow_m" not in record:
+                continue
+            i = record["iteration"]
+            paper = PAPER_RMSE["elbow"]["naive" if i == 0 else "learned"] if i in (0, last) else None
+            lines.append(line("naive RRT* (iteration 0)" if i == 0 else f"iteration {i}", pick(record),
+                              f"{paper:.3f}" if paper else "–", f"{record['val_auc']:.2f}" if "val_auc" in record else "–"))
+        return lines
+
+    lines = [f"Goal mode: {summary.get('goal_mode', 'configuration')}.", ""]
+    groups = [g for g in summary.get("test_groups", {}) if g != "all"]
+    if groups:
+        lines += [f"All {summary['test_queries']} test motions:", ""]
+    lines += rows(lambda figures: figures)
+    for group in groups:
+        title = {"heldout_trials": "held-out trials of the training subjects",
+                 "unseen_subjects": f"unseen subjects {', '.join(summary['test_subjects'])}"}[group]
+        lines += ["", f"{summary['test_groups'][group]} test motions, {title}:", ""]
+        lines += rows(lambda figures, g=group: figures.get(g, {}))
     lines.append("")
     lines.append(f"{summary['motions']} motions from {summary['trials']} trials; {summary['training_motions']} training motions "
                  f"({summary['demonstration_samples']} demonstration samples with prefixes), {summary['training_queries']} "
@@ -355,6 +528,8 @@ def table(summary: dict[str, Any]) -> str:
 
 
 def plot_rmse(summary: dict[str, Any], out: Path) -> None:
+    """Elbow RMSE, hand RMSE and the swivel error at the goal per evaluated iteration, with the
+    baselines as horizontal lines and the paper's Table II."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -362,16 +537,23 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
 
     records = [r for r in summary["iterations"] if "rmse_elbow_m" in r]
     its = [r["iteration"] for r in records]
-    figure, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for axis, key in zip(axes, ("elbow", "hand")):
-        axis.plot(its, [r[f"rmse_{key}_m"] for r in records], "o-", label="advplan (test motions)")
-        axis.axhline(summary["baselines"]["straight_line"][f"rmse_{key}_m"], color="0.5", ls=":", label="straight line in joint space")
-        last = summary["iterations"][-1]["iteration"]
-        axis.plot([0, last], [PAPER_RMSE[key]["naive"], PAPER_RMSE[key]["learned"]], "k^--", label="Virga et al., Table II")
+    last = summary["iterations"][-1]["iteration"]
+    panels = (("rmse_elbow_m", "elbow RMSE (m)", "elbow"), ("rmse_hand_m", "hand RMSE (m)", "hand"),
+              ("swivel_error_deg", "swivel error at the goal (°)", None))
+    figure, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    styles = {"straight_line": ("0.5", ":"), "elbow_low": ("tab:orange", "-."), "oracle": ("tab:green", "--")}
+    for axis, (key, label, paper) in zip(axes, panels):
+        axis.plot(its, [r[key] for r in records], "o-", label="advplan (test motions)")
+        for name, (colour, style) in styles.items():
+            if name in summary["baselines"]:
+                axis.axhline(summary["baselines"][name][key], color=colour, ls=style, label=BASELINE_NAMES[name])
+        if paper:
+            axis.plot([0, last], [PAPER_RMSE[paper]["naive"], PAPER_RMSE[paper]["learned"]], "k^--", label="Virga et al., Table II")
         axis.set_xlabel("iteration (0 = naive RRT*)")
-        axis.set_ylabel(f"{key} RMSE (m)")
+        axis.set_ylabel(label)
         axis.set_ylim(bottom=0)
-    axes[0].legend(fontsize=7)
+    axes[-1].legend(fontsize=6)
+    figure.suptitle(f"goal mode: {summary.get('goal_mode', 'configuration')}", fontsize=9)
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)
