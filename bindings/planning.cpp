@@ -148,7 +148,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readwrite("resolution", &RrtStarSettings::resolution, "Motion checking step, joint-space norm.")
       .def_readwrite("seed", &RrtStarSettings::seed)
       .def_readwrite("stop_at_first_solution", &RrtStarSettings::stop_at_first_solution)
-      .def_readwrite("approximate_solutions", &RrtStarSettings::approximate_solutions);
+      .def_readwrite("approximate_solutions", &RrtStarSettings::approximate_solutions)
+      .def_readwrite("check_tree_every", &RrtStarSettings::check_tree_every,
+                     "Check the tree's links and every up-to-date node cost every N iterations (0: never; for tests).");
   py::enum_<PlanStatus>(m, "PlanStatus")
       .value("invalid_start", PlanStatus::InvalidStart)
       .value("invalid_goal", PlanStatus::InvalidGoal)

@@ -259,8 +259,12 @@ def test_planner_cost_draws_edges_like_the_encoder(tmp_path: Path, arm) -> None:
     world = advplan.CollisionWorld(arm)
     problem = advplan.PlanningProblem(world, np.zeros(7), np.array([0.6, 0.8, 0.2, 0.9, 0, 0, 0]),
                                       cost=advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (1.0, term)]))
-    result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=500, range=0.5, resolution=0.05, seed=3)).solve(problem)
-    assert result.status == advplan.PlanStatus.exact
+    # The planner checks its tree as it goes: every up-to-date node's cost equals a fresh evaluation
+    # of its prefix (edges drawn, memo and all), under the wide rewiring the experiments use.
+    settings = advplan.RrtStarSettings(max_iterations=500, range=0.5, resolution=0.05, seed=3, neighbour_radius=1.5,
+                                       check_tree_every=50)
+    result = advplan.RrtStar(settings).solve(problem)
+    assert result.status == advplan.PlanStatus.exact and result.stats.rewires > 0
     length = np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum()
     with torch.no_grad():
         logit = float(model(torch.as_tensor(encoder.encode(result.path)[None], dtype=torch.float32)))

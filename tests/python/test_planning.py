@@ -92,6 +92,31 @@ def test_path_dependent_cost_stays_exact(maze) -> None:
     assert np.all(np.diff(result.cost_history[:, 2]) <= 0)
 
 
+@pytest.mark.parametrize("kind", ["additive", "path_dependent"])
+def test_the_tree_stays_consistent_while_it_rewires(maze, kind: str) -> None:
+    """The planner checks its own tree every 25 iterations (links, no cycle, every up-to-date
+    node's cost equal to a fresh evaluation of its prefix); it would raise on a violation."""
+    world, start, goal = maze
+    cost = advplan.JointPathLength(2) if kind == "additive" else advplan.PythonCost(squared_length, "squared_length")
+    settings = advplan.RrtStarSettings(max_iterations=600, range=1.0, resolution=0.05, seed=5, neighbour_radius=3.0,
+                                       check_tree_every=25)
+    result = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal, cost=cost))
+    assert result.status == advplan.PlanStatus.exact and result.stats.rewires > 50
+    if kind == "path_dependent":
+        assert result.stats.stale_marked > 0 and result.stats.cost_recomputations > 0
+
+
+def test_the_tree_check_catches_a_cost_that_is_not_a_function_of_the_path(maze) -> None:
+    world, start, goal = maze
+    rng = np.random.default_rng(0)
+    drifting = advplan.PythonCost(lambda prefixes: np.array(squared_length(prefixes)) * rng.uniform(1, 2, len(prefixes)))
+    settings = advplan.RrtStarSettings(max_iterations=200, range=1.0, resolution=0.05, seed=5, check_tree_every=10)
+    with pytest.raises(RuntimeError, match=r"tree check at iteration \d+: node \d+ has cost .*, a fresh evaluation"):
+        advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal, cost=drifting))
+    with pytest.raises(ValueError, match="check_tree_every must be ≥ 0"):
+        advplan.RrtStar(advplan.RrtStarSettings(check_tree_every=-1)).solve(advplan.PlanningProblem(world, start, goal))
+
+
 def test_weighted_and_cartesian_costs(arm: advplan.RobotModel) -> None:
     world = advplan.CollisionWorld(arm)
     cartesian = advplan.CartesianPathLength(arm, ["elbow", "hand"])

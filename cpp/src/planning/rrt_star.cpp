@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -50,6 +51,7 @@ void validate(const RrtStarSettings& s) {
   if (!std::isfinite(s.k_rrt) || s.k_rrt < 0) fail("k_rrt must be non-negative (0: automatic), got " + std::to_string(s.k_rrt));
   if (s.max_neighbours < 1) fail("max_neighbours must be at least 1, got " + std::to_string(s.max_neighbours));
   if (!(s.neighbour_radius >= 0)) fail("neighbour_radius must be non-negative (0: range, inf: unbounded)");
+  if (s.check_tree_every < 0) fail("check_tree_every must be ≥ 0 (0: never), got " + std::to_string(s.check_tree_every));
   if (!std::isfinite(s.resolution) || s.resolution <= 0) fail("resolution must be positive and finite, got " + std::to_string(s.resolution));
 }
 
@@ -139,6 +141,8 @@ class Solver {
   /// result_.path ← the tree path root → node.
   void store_path(int node);
   void neighbours_of(const double* state);
+  /// Throws std::logic_error if the tree breaks an invariant (see RrtStarSettings::check_tree_every).
+  void check_tree(long long iteration);
 
   const RrtStarSettings& s_;
   const PlanningProblem& p_;
@@ -227,6 +231,47 @@ void Solver::refresh_costs(const std::vector<int>& nodes) {
     tree_.cost_stale[stale[i]] = 0;
   }
   result_.stats.cost_recomputations += static_cast<long long>(stale.size());
+}
+
+void Solver::check_tree(long long iteration) {
+  const int size = tree_.size();
+  const auto fail = [&](int node, const std::string& what) {
+    throw std::logic_error("RrtStar tree check at iteration " + std::to_string(iteration) + ": node " + std::to_string(node) + " " + what);
+  };
+  if (size == 0 || tree_.parent[0] != -1) fail(0, "(the root) has a parent");
+  std::size_t links = 0;
+  for (int n = 0; n < size; ++n) {
+    const int parent = tree_.parent[n];
+    if (n > 0 && (parent < 0 || parent >= size)) fail(n, "has parent " + std::to_string(parent) + ", not a node");
+    if (n > 0 && std::count(tree_.children[parent].begin(), tree_.children[parent].end(), n) != 1) {
+      fail(n, "is not listed once among its parent's children");
+    }
+    for (int child : tree_.children[n]) {
+      if (child <= 0 || child >= size || tree_.parent[child] != n) fail(n, "lists child " + std::to_string(child) + " whose parent it is not");
+    }
+    links += tree_.children[n].size();
+    int steps = 0;
+    for (int a = n; a != 0; a = tree_.parent[a]) {
+      if (++steps > size) fail(n, "is on a cycle: its ancestors never reach the root");
+    }
+  }
+  if (links != static_cast<std::size_t>(size - 1)) fail(0, "the tree has " + std::to_string(links) + " child links for " + std::to_string(size) + " nodes");
+  std::vector<int> path;
+  for (int n = 1; n < size; ++n) {
+    if (tree_.cost_stale[n]) continue;
+    tree_.path_to(n, path);
+    RowMatrixXd states(static_cast<Eigen::Index>(path.size()), dof_);
+    for (std::size_t i = 0; i < path.size(); ++i) states.row(static_cast<Eigen::Index>(i)) = tree_.q(path[i]).transpose();
+    const double fresh = cost_->evaluate_path(states, dof_);
+    // Within float32 rounding: a network scores a prefix in a batch of others here and alone
+    // there, and its last layer sums in another order then (Eigen's GEMM vs. GEMV). A stale or
+    // misattributed cost is off by far more.
+    if (!(std::abs(fresh - tree_.cost[n]) <= 1e-6 * std::max(1.0, std::abs(fresh)))) {
+      char numbers[96];
+      std::snprintf(numbers, sizeof numbers, "%.17g, a fresh evaluation of its prefix gives %.17g", tree_.cost[n], fresh);
+      fail(n, std::string("has cost ") + numbers);
+    }
+  }
 }
 
 void Solver::update_best(double elapsed) {
@@ -414,6 +459,9 @@ PlanResult Solver::run() {
       }
       for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
         const int n = rewire_nodes[i];
+        // A neighbour rewired just before may own this one: compare with its cost as it is now.
+        // (Its cost through the new node stays right: the new node's own path does not change.)
+        if (tree_.cost_stale[n]) refresh_costs({n});
         if (!(rewire_cost[i] < tree_.cost[n] - 1e-12)) continue;
         const int slot = slots[i];
         if (motion_known[slot] == 0) motion_known[slot] = motion_valid(q_new, tree_.q(n)) ? 1 : 2;
@@ -431,6 +479,7 @@ PlanResult Solver::run() {
       }
     }
     update_best(elapsed);
+    if (s_.check_tree_every > 0 && stats.iterations % s_.check_tree_every == 0) check_tree(stats.iterations);
     if (s_.stop_at_first_solution && result_.status == PlanStatus::Exact) break;
   }
 

@@ -35,6 +35,9 @@ struct RrtStarSettings {
   std::uint64_t seed = 1;
   bool stop_at_first_solution = false;
   bool approximate_solutions = false;  ///< without a solution, return the path to the node nearest a goal
+  /// Every this many iterations, check the tree (links, no cycle, each up-to-date cost equal to a
+  /// fresh evaluation of its prefix) and throw std::logic_error on a violation; 0: never. For tests.
+  int check_tree_every = 0;
 };
 
 enum class PlanStatus { InvalidStart, InvalidGoal, Timeout, Approximate, Exact };
