@@ -1,4 +1,4 @@
-"""Writing benchmark results as DESIGN.md lays them out: one JSON per benchmark, atomically."""
+"""Writing benchmark results: one JSON per benchmark under docs/results/, written atomically."""
 
 from __future__ import annotations
 

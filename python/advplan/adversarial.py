@@ -67,6 +67,11 @@ class LoopSettings:
         return dataclasses.asdict(self)
 
 
+class ClusterLost(RuntimeError):
+    """Planning on Ray failed for good (the cluster went away, or a task failed after its retries);
+    the run folder keeps every finished iteration, so the run resumes where it stopped."""
+
+
 #: Called after each iteration's planning with (iteration, results, plan, folder), where plan(queries)
 #: plans other queries (held-out ones) with the iteration's cost and folder is the iteration's folder
 #: (being filled: what is written there lands with the iteration); returns metrics to record.
@@ -145,6 +150,7 @@ class AdversarialLoop:
         self.ray_address, self.world_factory = ray_address, world_factory
         self.experiment = experiment or {}
         self.extra_fake_paths = [p for p in extra_fakes if len(p) >= 2]
+        self._fake_cache: dict[int, tuple[np.ndarray, np.ndarray, int]] = {}
         if settings.naive_fake_share is not None and not 0 < settings.naive_fake_share < 1:
             raise ValueError(f"naive_fake_share must lie in (0, 1) or be None, got {settings.naive_fake_share}")
         if settings.ensemble < 1:
@@ -177,41 +183,90 @@ class AdversarialLoop:
     def _plan_on_ray(self, queries: Sequence[Query], weights: Sequence[Path], base_seed: int) -> list[advplan.PlanResult]:
         import ray
 
-        if not ray.is_initialized():
-            ray.init(address=None if self.ray_address == "local" else self.ray_address, include_dashboard=False,
-                     log_to_driver=False)
-        remote = ray.remote(num_cpus=1)(_plan_chunk)
-        chunks = max(1, min(len(queries), int(ray.available_resources().get("CPU", 1)) * 2))
-        blobs = [w.read_bytes() for w in weights]
-        futures = []
-        for part in np.array_split(np.arange(len(queries)), chunks):
-            indices = [int(i) for i in part]
-            futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples,
-                                         self.encoder.normalisation, self.encoder.edge_step, blobs,
-                                         self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
-                                         self.settings.goal_tolerance, base_seed, indices,
-                                         [queries[i].start for i in indices], [queries[i].goals for i in indices]))
-        return [result for chunk in ray.get(futures) for result in chunk]
+        try:
+            if not ray.is_initialized():
+                ray.init(address=None if self.ray_address == "local" else self.ray_address, include_dashboard=False,
+                         log_to_driver=False)
+            # Ray's own client ends the whole process, without a word to Python, once its cluster
+            # has been unreachable for a minute; so the loop watches the cluster itself and stops
+            # first, with an error that says how to go on.
+            gcs = ray.get_runtime_context().gcs_address
+            self._wait_for_cluster(gcs)
+            # A chunk whose worker dies (killed, out of memory, its node lost) is planned again
+            # elsewhere: it is a pure function of its arguments, so a retry gives the same paths.
+            remote = ray.remote(num_cpus=1, max_retries=3)(_plan_chunk)
+            chunks = max(1, min(len(queries), int(ray.available_resources().get("CPU", 1)) * 2))
+            blobs = [w.read_bytes() for w in weights]
+            futures = []
+            for part in np.array_split(np.arange(len(queries)), chunks):
+                indices = [int(i) for i in part]
+                futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples,
+                                             self.encoder.normalisation, self.encoder.edge_step, blobs,
+                                             self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
+                                             self.settings.goal_tolerance, base_seed, indices,
+                                             [queries[i].start for i in indices], [queries[i].goals for i in indices]))
+            pending = futures
+            while pending:
+                _, pending = ray.wait(pending, num_returns=len(pending), timeout=2.0)
+                if pending:
+                    self._wait_for_cluster(gcs)
+            return [result for chunk in ray.get(futures) for result in chunk]
+        except ray.exceptions.RayError as error:
+            raise ClusterLost(self._cluster_message(f"{type(error).__name__}: {error}")) from error
+
+    def _wait_for_cluster(self, gcs_address: str, grace_s: float = 10.0) -> None:
+        """Returns once the cluster's control service accepts connections; raises ClusterLost if it
+        has not for grace_s seconds."""
+        import socket
+
+        host, _, port = gcs_address.rpartition(":")
+        deadline = time.monotonic() + grace_s
+        while True:
+            try:
+                with socket.create_connection((host, int(port)), timeout=1.0):
+                    return
+            except OSError as error:
+                if time.monotonic() > deadline:
+                    raise ClusterLost(self._cluster_message(f"its control service at {gcs_address} is unreachable "
+                                                            f"({error})")) from error
+                time.sleep(0.5)
+
+    def _cluster_message(self, what: str) -> str:
+        return (f"planning on Ray ({self.ray_address}) failed: {what}. Every finished iteration is kept in {self.run_dir}: "
+                "rerun with --resume (resume=True), on a cluster or without Ray, and the results are the same.")
 
     def _fake(self, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The fakes for training iteration's D: every earlier iteration's planner motions (and the
         extra fakes, with the naive ones), their motion groups and weights (see naive_fake_share)."""
-        buckets = [[p for p in load_paths(self.run_dir / f"iteration_{i:03d}" / "paths.npz") if len(p) >= 2]
-                   for i in range(iteration)]
-        buckets[0] = buckets[0] + self.extra_fake_paths
         share = self.settings.naive_fake_share
         encodings, groups, weights = [], [], []
-        for i, paths in enumerate(buckets):
-            if not paths:
-                continue
-            x, g = D.prefix_encodings(self.encoder, paths, every_state=self.settings.every_state, groups=True)
-            encodings.append(x)
-            groups.append(g + sum(len(b) for b in buckets[:i]))
-            if share is None or len(buckets) == 1:
-                weights.append(np.ones(len(x)))
-            else:
-                weights.append(np.full(len(x), (share if i == 0 else (1 - share) / (len(buckets) - 1)) / len(x)))
+        motions = 0  # motion groups are numbered across the iterations
+        for i in range(iteration):
+            x, g, count = self._encoded_fakes(i)
+            if count:
+                encodings.append(x)
+                groups.append(g + motions)
+                motions += count
+                if share is None or iteration == 1:
+                    weights.append(np.ones(len(x)))
+                else:
+                    weights.append(np.full(len(x), (share if i == 0 else (1 - share) / (iteration - 1)) / len(x)))
         return np.concatenate(encodings), np.concatenate(groups), np.concatenate(weights)
+
+    def _encoded_fakes(self, iteration: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """One finished iteration's planner motions (the naive ones with the extra fakes), encoded:
+        the prefixes, their motion groups and the number of motions. Kept, since a finished
+        iteration's paths never change and every later iteration trains on them again."""
+        if iteration not in self._fake_cache:
+            paths = [p for p in load_paths(self.run_dir / f"iteration_{iteration:03d}" / "paths.npz") if len(p) >= 2]
+            if iteration == 0:
+                paths += self.extra_fake_paths
+            if paths:
+                x, g = D.prefix_encodings(self.encoder, paths, every_state=self.settings.every_state, groups=True)
+            else:
+                x, g = np.zeros((0, self.encoder.samples, self.encoder.width), np.float32), np.zeros(0, int)
+            self._fake_cache[iteration] = (x, g, len(paths))
+        return self._fake_cache[iteration]
 
     def weights_for(self, iteration: int) -> list[Path]:
         """The weight files the planner's cost at `iteration` is made of (see ensemble)."""

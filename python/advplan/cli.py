@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -24,12 +25,28 @@ def main(argv: list[str] | None = None) -> int:
     sphere.add_argument("--sphere", metavar="X,Y,Z,R", default=None, help="your own sphere: centre and radius (m, torso frame)")
     sphere.add_argument("--goal-line", metavar="X1,Y1,Z1,X2,Y2,Z2", default=None,
                         help="your own goal line, from (X1,Y1,Z1) to (X2,Y2,Z2) (m; with --sphere)")
+    sphere.add_argument("--ablation", action="store_true",
+                        help="the defaults and each variant without one part of the method (default placement, "
+                             "--seeds), side by side in OUT/results.md")
     human = commands.add_parser("human", help="human-like arm motion from CMU motion capture (Virga et al., Section IV-B)")
     human.add_argument("--data", required=True, help="the CMU database folder (SS_TT.bvh, or SS_TT.amc beside SS.asf)")
     _add_run_arguments(human, default_iterations=10, quick="one subject, a few queries, small budgets (tests, CI)")
+    human.add_argument("--goal", choices=("hand", "configuration"), default=None,
+                       help="hand (default, the paper's): the final wrist position as a goal set over the elbow's swivel; "
+                            "configuration: the human's own final configuration")
+    human.add_argument("--test-subjects", metavar="SS,SS", default=None,
+                       help="subjects whose motions are test motions only, reported apart (e.g. 06,09)")
     args = parser.parse_args(argv)
     if args.command in ("sphere", "human"):
-        return _experiment(args)
+        from advplan.adversarial import ClusterLost
+
+        try:
+            return _experiment(args)
+        except ClusterLost as error:
+            print(f"advplan {args.command}: {error}", file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(3)  # at once: Ray's shutdown at exit would wait on the cluster that is gone
     if args.command == "demo":
         from advplan.demo import run
 
@@ -67,6 +84,13 @@ def _experiment(args: argparse.Namespace) -> int:
         settings.loop.iterations = args.iterations
     if args.command == "sphere":
         return _sphere(args, settings)
+    if args.goal is not None:
+        settings.goal = args.goal
+    if args.test_subjects is not None:
+        subjects = tuple(s.strip() for s in args.test_subjects.split(",") if s.strip())
+        if not subjects or not all(s.isdigit() for s in subjects):
+            raise SystemExit(f"advplan human: --test-subjects takes subject numbers separated by commas, got {args.test_subjects!r}")
+        settings.test_subjects = subjects
     summary = Experiment(settings, *inputs, args.out).run(resume=args.resume, ray_address=args.ray)
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
@@ -107,6 +131,13 @@ def _sphere(args: argparse.Namespace, settings) -> int:
         raise SystemExit(f"advplan sphere: --seeds must be ≥ 1, got {args.seeds}")
     seeds = list(range(args.seed, args.seed + args.seeds))
     out = Path(args.out)
+    if args.ablation:
+        if args.placement or args.sphere:
+            raise SystemExit("advplan sphere: --ablation runs on the default placement only")
+        summary = sphere.run_ablation(settings, out, seeds, resume=args.resume, ray_address=args.ray)
+        print((out / "results.md").read_text())
+        print(f"wrote {out}/results.json, results.md ({summary['wall_time_s']:.1f} s)")
+        return 0
     if len(placements) == 1 and len(seeds) == 1:
         (placement,) = placements.values()
         one = dataclasses.replace(settings, seed=seeds[0], **dataclasses.asdict(placement))

@@ -86,6 +86,80 @@ def test_ray_gives_the_same_results_as_local_threads(quick_run: Path, tmp_path: 
             np.testing.assert_array_equal(a, b)
 
 
+class WorldThatKillsItsFirstWorker:
+    """The sphere experiment's free world, except that the first Ray worker to build it dies
+    (SIGKILL, as the kernel's out-of-memory killer would) while its chunk of queries plans."""
+
+    def __init__(self, marker: Path, build) -> None:
+        self.marker, self.build = marker, build
+
+    def __call__(self):
+        if not self.marker.exists():
+            self.marker.write_text(str(os.getpid()))
+            os.kill(os.getpid(), signal.SIGKILL)
+        return self.build()
+
+
+def assert_same_run(a: Path, b: Path) -> None:
+    from advplan.runs import load_paths
+
+    assert without_timings(json.loads((a / "results.json").read_text())["iterations"]) == \
+        without_timings(json.loads((b / "results.json").read_text())["iterations"])
+    for iteration in ("iteration_000", "iteration_001"):
+        for x, y in zip(load_paths(a / iteration / "paths.npz"), load_paths(b / iteration / "paths.npz"), strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_a_ray_worker_killed_while_planning_is_retried_and_changes_nothing(quick_run: Path, tmp_path: Path,
+                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    import ray
+    import ray.cloudpickle
+
+    from advplan.experiments import sphere
+
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import this test file
+    marker = tmp_path / "killed"
+    experiment = sphere.SphereExperiment(sphere.SphereSettings.quick(), tmp_path / "ray")
+    monkeypatch.setattr(sphere, "free_world", WorldThatKillsItsFirstWorker(marker, sphere.free_world))  # what the workers build
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        experiment.run(progress=False, ray_address="local")
+    finally:
+        ray.shutdown()
+    assert marker.exists(), "no worker was killed"
+    assert_same_run(tmp_path / "ray", quick_run)
+
+
+def test_a_run_whose_ray_cluster_goes_away_stops_clearly_and_resumes_to_the_same_results(quick_run: Path,
+                                                                                        tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    ray_cli = str(Path(sys.executable).parent / "ray")
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    subprocess.run([ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"], check=True,
+                   capture_output=True, env=env, timeout=120)
+    out = tmp_path / "run"
+    try:
+        process = subprocess.Popen([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(out), "--ray",
+                                    f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        deadline = time.time() + 240
+        while not (out / "iteration_000" / "metrics.json").exists():  # the naive iteration has landed
+            assert process.poll() is None, process.communicate()
+            assert time.time() < deadline
+            time.sleep(0.2)
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], check=False, capture_output=True, env=env, timeout=120)
+    _, stderr = process.communicate(timeout=300)
+    assert process.returncode != 0
+    assert "rerun with --resume" in stderr, stderr[-3000:]
+    assert not (out / "iteration_001").exists()
+    run_cli("sphere", "--quick", "--out", str(out), "--resume")  # on this machine's threads
+    assert_same_run(out, quick_run)
+
+
 def test_a_second_run_is_bit_identical_even_where_the_libraries_pick_other_kernels(quick_run: Path,
                                                                                   tmp_path: Path) -> None:
     """The same seed twice, the second time with MKL and oneDNN told to use other instruction sets

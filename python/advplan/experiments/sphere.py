@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -23,7 +24,14 @@ import numpy as np
 import advplan
 from advplan import discriminator as D
 from advplan.adversarial import AdversarialLoop, LoopSettings, Query
-from advplan.runs import complete_iterations, load_paths, save_paths, write_json, write_text
+from advplan.runs import (
+    as_json,
+    complete_iterations,
+    load_paths,
+    save_paths,
+    write_json,
+    write_text,
+)
 
 #: Virga et al., Table I: success rate at iterations 0 (naive), 1, 2, 3.
 PAPER_SUCCESS = [0.1270, 0.2216, 0.2593, 0.3625]
@@ -356,7 +364,10 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
 
 
 def _finished(run_dir: Path, settings: SphereSettings) -> bool:
-    return len(complete_iterations(run_dir)) == settings.loop.iterations + 1
+    """The run in run_dir holds every iteration, made with these very settings."""
+    recorded = run_dir / "settings.json"
+    return (len(complete_iterations(run_dir)) == settings.loop.iterations + 1 and recorded.is_file()
+            and json.loads(recorded.read_text()).get("experiment") == as_json(dataclasses.asdict(settings)))
 
 
 def aggregate(runs: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
@@ -427,3 +438,61 @@ def plot_study(study: dict[str, Any], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)
     plt.close(figure)
+
+
+# ---- what each part of the method is worth ----
+
+def _loop(settings: SphereSettings, **changes: Any) -> SphereSettings:
+    return dataclasses.replace(settings, loop=dataclasses.replace(settings.loop, **changes))
+
+
+def _training(settings: SphereSettings, **changes: Any) -> SphereSettings:
+    return _loop(settings, training=dataclasses.replace(settings.loop.training, **changes))
+
+
+#: The ablation (README, "Iterations that hold"): the defaults, then each without one part, on the
+#: default placement and the same seeds. Each entry edits the default settings.
+ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
+    "defaults": lambda s: s,
+    "no clearance (demonstrations graze the sphere)": lambda s: dataclasses.replace(s, clearance=0.0),
+    "no naive anchor (all fakes weigh alike)": lambda s: _loop(s, naive_fake_share=None),
+    "node prefixes (edges not drawn, prefixes end at nodes)": lambda s: _loop(dataclasses.replace(s, edge_step=0.0),
+                                                                               every_state=False),
+    "the paper's loop (+ clearance)": lambda s: _training(_loop(dataclasses.replace(s, edge_step=0.0), every_state=False,
+                                                                naive_fake_share=None), min_steps=0),
+}
+
+
+def run_ablation(settings: SphereSettings, out: str | Path, seeds: list[int], *, resume: bool = False,
+                 progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
+    """Every ABLATIONS variant of `settings` on the default placement, as a study in out/<n>/ (n its
+    position, resumable); out/results.json and results.md put them side by side."""
+    out = Path(out)
+    wall = time.perf_counter()
+    rows = []
+    for index, (name, change) in enumerate(ABLATIONS.items()):
+        study = run_study(change(settings), out / f"{index}", {"default": PLACEMENTS["default"]}, seeds, resume=resume,
+                          progress=progress, ray_address=ray_address)
+        rows.append({"variant": name, "folder": f"{index}", "iterations": study["iterations"]})
+    summary = {"seeds": list(seeds), "placement": "default", "wall_time_s": time.perf_counter() - wall, "variants": rows}
+    write_json(out / "results.json", summary)
+    write_text(out / "results.md", ablation_table(summary))
+    return summary
+
+
+def ablation_table(summary: dict[str, Any]) -> str:
+    def cells(row: dict[str, Any], figure: str) -> str:
+        return " / ".join(f"{100 * r[figure]:.0f}" for r in row["iterations"])
+
+    last_iteration = len(summary["variants"][0]["iterations"]) - 1
+    lines = [(f"Default placement, seeds {summary['seeds']}: mean success (%) over the seeds at iterations 0 … "
+              f"{last_iteration}; 'worst' is the lowest mean from iteration 1 on, 'last' the last iteration's mean ± sd."), "",
+             "| variant | success (training queries) | worst | last | held-out | held-out last |", "|---|---|---:|---:|---|---:|"]
+    for row in summary["variants"]:
+        last, later = row["iterations"][-1], row["iterations"][1:]
+        lines.append(f"| {row['variant']} | {cells(row, 'success_rate')} | {100 * min(r['success_rate'] for r in later):.1f} | "
+                     f"{100 * last['success_rate']:.1f} ± {100 * last['success_rate_sd']:.1f} | {cells(row, 'heldout_success_rate')} | "
+                     f"{100 * last['heldout_success_rate']:.1f} ± {100 * last['heldout_success_rate_sd']:.1f} |")
+    lines.append("")
+    lines.append(f"Wall time {summary['wall_time_s']:.0f} s.")
+    return "\n".join(lines) + "\n"
