@@ -15,18 +15,23 @@ MOCAP ?= ../shared/data/cmu-mocap
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
-.PHONY: demo sphere-study human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
+.PHONY: demo sphere-study sphere-ablation human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
-# The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 4 min), into
+# The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 2 min), into
 # runs/sphere (resumes an interrupted run; delete runs/sphere to start over). Each iteration
 # depends only on the ones before it, so these are the first rows of the committed run's seed 0
 # (docs/results/sphere/default/seed_0). The committed study is `make sphere-study`.
 demo: setup
 	$(VENV)/bin/advplan sphere --out runs/sphere --iterations 6 --resume
 
-# The committed sphere results: 3 seeds × 2 placements × 10 iterations (≈ 40 min) → runs/sphere-study.
+# The committed sphere results: 3 seeds × 2 placements × 10 iterations (≈ 17 min) → runs/sphere-study.
 sphere-study: setup
 	$(VENV)/bin/advplan sphere --seeds 3 --placement default --placement lower --out runs/sphere-study --resume
+
+# The committed ablation: the defaults and each variant without one part, default placement, 3 seeds
+# (≈ 45 min; a finished study's default runs are reused when copied to runs/sphere-ablation/0/default).
+sphere-ablation: setup
+	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
 
 # The motion capture experiment, into runs/human (MOCAP= the CMU database folder; resumes).
 human: setup

@@ -11,7 +11,7 @@
 
 namespace advplan {
 
-/// The motion representation r (README, "The discriminator"). Each state of a key-point path (shoulder, elbow,
+/// The motion representation r (docs/design.md). Each state of a key-point path (shoulder, elbow,
 /// hand, …) becomes the unit directions of its consecutive key-point segments (elbow − shoulder,
 /// hand − elbow, …); the direction path is resampled to K states equally spaced in its own arc
 /// length (the summed change of all directions) and re-normalised: K × 3(m − 1) values. The same
