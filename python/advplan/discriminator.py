@@ -29,10 +29,14 @@ import numpy as np
 os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
 os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
 
-import torch  # (after the kernel pins above)
-from safetensors import safe_open
-from safetensors.torch import save_file
-from torch import nn
+try:
+    import torch  # (after the kernel pins above)
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+    from torch import nn
+except ImportError as missing:  # planning with a trained network needs none of this (advplan.DiscriminatorNetwork)
+    raise ImportError(f"training the discriminator needs PyTorch and safetensors ({missing.name} is missing): "
+                      "pip install 'advplan[train]'") from missing
 
 FORMAT = "advplan.discriminator"
 PHIS = ("neg_log", "one_minus")

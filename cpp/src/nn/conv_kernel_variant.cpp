@@ -94,7 +94,10 @@ inline void general(const Layer& c, const float* x, float* y, int l) {
 
 }  // namespace
 
-void conv_relu(const Layer& c, const float* x, float* y, int batch) {
+// flatten: every call inside is inlined, so all of the variant's wide instructions lie within this
+// one exported function (test_packaging.py checks the wheel's extension for wide instructions
+// anywhere else).
+__attribute__((flatten)) void conv_relu(const Layer& c, const float* x, float* y, int batch) {
   const int inner_first = (c.padding + c.stride - 1) / c.stride;
   const int inner_last = (c.in_length + c.padding - c.kernel) / c.stride;  // last l with all taps inside
   const bool blocked = c.out_channels % kBlock == 0;
