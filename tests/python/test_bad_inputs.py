@@ -89,8 +89,9 @@ def test_zero_and_negative_budgets_and_settings(world) -> None:
             advplan.PlanningProblem(world, np.zeros(7), np.full((1, 7), 0.1), goal_tolerance=float("nan")))
 
 
-def joint(name: str, parent: str, child: str, extra: str = '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>') -> str:
-    return f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>'
+def joint(name: str, parent: str, child: str, extra: str = '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>',
+          kind: str = "revolute") -> str:
+    return f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>'
 
 
 def link(name: str, geometry: str = "") -> str:
@@ -272,3 +273,16 @@ def test_key_links_are_compared_by_name_and_required(tmp_path: Path, arm) -> Non
     unnamed.write_bytes(len(text).to_bytes(8, "little") + text + raw[8 + size:])
     with pytest.raises(ValueError, match="names no 'key_links'"):
         advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(unnamed)))
+
+
+def test_a_continuous_joint_is_refused_by_both_planners(tmp_path: Path) -> None:
+    """Distances and interpolation treat joints as intervals: a continuous joint would be planned
+    the long way round past ±π, so the planners refuse it, naming it."""
+    path = tmp_path / "spinner.urdf"
+    path.write_text(robot(link("base"), link("arm", '<box size="0.1 0.1 0.5"/>'),
+                          joint("spin", "base", "arm", '<axis xyz="0 0 1"/>', kind="continuous")))
+    world = advplan.CollisionWorld(advplan.RobotModel.from_urdf_file(str(path)))
+    problem = advplan.PlanningProblem(world, np.array([3.0]), np.array([[-3.0]]))
+    for plan in (advplan.RrtStar().solve, lambda p: advplan.ompl_rrtstar(p, advplan.RrtStarSettings())):
+        with pytest.raises(ValueError, match="joint 'spin' is continuous; the planners treat joints as intervals"):
+            plan(problem)

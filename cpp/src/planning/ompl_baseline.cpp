@@ -19,20 +19,13 @@ namespace ob = ompl::base;
 namespace og = ompl::geometric;
 
 PlanResult solve_with_ompl_rrtstar(const PlanningProblem& problem, const RrtStarSettings& settings) {
-  if (!problem.world) throw std::invalid_argument("PlanningProblem: world is null");
+  check_planning_input(problem, settings);
   if (problem.cost && !dynamic_cast<const JointPathLength*>(problem.cost.get())) {
     throw std::invalid_argument("the OMPL baseline minimises joint-space path length only, not '" + problem.cost->name() + "'");
   }
   const CollisionWorld& world = *problem.world;
   const RobotModel& robot = world.robot();
   const int dof = robot.dof();
-  robot.check_configuration(problem.start);
-  if (problem.goals.rows() == 0 || problem.goals.cols() != dof) {
-    throw std::invalid_argument("PlanningProblem: goals must be (G ≥ 1) × " + std::to_string(dof));
-  }
-  if (!(settings.max_time_s > 0) || settings.max_iterations <= 0 || !(settings.range > 0) || !(settings.resolution > 0)) {
-    throw std::invalid_argument("RrtStarSettings: max_time_s, max_iterations, range and resolution must be positive");
-  }
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
 
   auto space = std::make_shared<ob::RealVectorStateSpace>(dof);

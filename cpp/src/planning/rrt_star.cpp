@@ -509,10 +509,18 @@ PlanResult Solver::run() {
 
 }  // namespace
 
-PlanResult RrtStar::solve(const PlanningProblem& problem) const {
-  validate(settings_);
+void check_planning_input(const PlanningProblem& problem, const RrtStarSettings& settings) {
+  validate(settings);
   if (!problem.world) throw std::invalid_argument("PlanningProblem: world is null");
   const RobotModel& robot = problem.world->robot();
+  for (const Joint& joint : robot.joints()) {
+    // Distances, steering and interpolation treat every joint as an interval: a continuous joint
+    // would be planned the long way round past ±π. Refused rather than planned wrongly.
+    if (joint.active_index >= 0 && joint.type == JointType::Continuous) {
+      throw std::invalid_argument("PlanningProblem: joint '" + joint.name + "' is continuous; the planners treat joints as "
+                                  "intervals (no wrapping at ±π): give it limits in the URDF, or leave it out of the chain");
+    }
+  }
   try {
     robot.check_configuration(problem.start);
   } catch (const std::invalid_argument& error) {
@@ -527,6 +535,10 @@ PlanResult RrtStar::solve(const PlanningProblem& problem) const {
   if (!std::isfinite(problem.goal_tolerance) || problem.goal_tolerance < 0) {
     throw std::invalid_argument("PlanningProblem: goal_tolerance must be non-negative and finite");
   }
+}
+
+PlanResult RrtStar::solve(const PlanningProblem& problem) const {
+  check_planning_input(problem, settings_);
   return Solver(settings_, problem).run();
 }
 

@@ -43,6 +43,11 @@ struct RrtStarSettings {
 enum class PlanStatus { InvalidStart, InvalidGoal, Timeout, Approximate, Exact };
 const char* to_string(PlanStatus status);
 
+/// Throws std::invalid_argument naming what is wrong with the settings or the problem (null world,
+/// start or goals of the wrong size or outside the limits, NaN, a negative tolerance, a continuous
+/// joint); both planners, advplan's and the OMPL baseline, check with this.
+void check_planning_input(const PlanningProblem& problem, const RrtStarSettings& settings);
+
 struct PlanStats {
   long long iterations = 0;
   long long nodes = 0;
