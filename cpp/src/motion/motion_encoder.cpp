@@ -17,22 +17,25 @@ std::uint64_t next_encoder_id() {
   return next.fetch_add(1);
 }
 
-/// Whether the edge a → b is drawn from a (else from b): the lexicographically smaller end, so that
-/// an edge and its reverse are drawn through the very same states, bit for bit.
-bool drawn_from_a(const double* a, const double* b, int dof) {
-  return std::lexicographical_compare(a, a + dof, b, b + dof) || std::equal(a, a + dof, b);
+/// Whether the edge a → b is drawn from a (else from b): the lexicographically smaller end (a ≤ b),
+/// so that an edge and its reverse are drawn through the very same states, bit for bit.
+bool drawn_from_a(const double* a, const double* b, int dof) { return !std::lexicographical_compare(b, b + dof, a, a + dof); }
+
+/// a + (k / pieces)(b − a), as drawn from `from` towards `to`.
+void interpolate(const double* from, const double* to, int k, int pieces, int dof, double* q) {
+  const double t = static_cast<double>(k) / pieces;
+  for (int j = 0; j < dof; ++j) q[j] = from[j] + t * (to[j] - from[j]);
 }
 
-/// State k of the `pieces` an edge a → b is drawn as (0 < k < pieces): a + (k / pieces)(b − a),
-/// computed from the edge's smaller end (drawn_from_a). The one rule for every drawn state, for the
-/// encoder's own paths and the planner's prefixes.
+/// State k of the `pieces` an edge a → b is drawn as (0 < k < pieces), computed from the edge's
+/// smaller end (drawn_from_a). The one rule for every drawn state, for the encoder's own paths and
+/// the planner's prefixes.
 void edge_state(const double* a, const double* b, int k, int pieces, int dof, double* q) {
-  if (!drawn_from_a(a, b, dof)) {
-    std::swap(a, b);
-    k = pieces - k;
+  if (drawn_from_a(a, b, dof)) {
+    interpolate(a, b, k, pieces, dof, q);
+  } else {
+    interpolate(b, a, pieces - k, pieces, dof, q);
   }
-  const double t = static_cast<double>(k) / pieces;
-  for (int j = 0; j < dof; ++j) q[j] = a[j] + t * (b[j] - a[j]);
 }
 
 /// The drawn key points strictly inside edges, per thread, in the order from the edge's smaller
@@ -187,7 +190,7 @@ int MotionEncoder::drawn_key_points(const double* states, const double* node_poi
       if (inner == nullptr) {
         std::vector<double> drawn_inner(static_cast<std::size_t>(pieces - 1) * stride);
         for (int k = 1; k < pieces; ++k) {
-          edge_state(from, to, k, pieces, dof, q.data());
+          interpolate(from, to, k, pieces, dof, q.data());  // from ≤ to already: edge_state's rule
           key_points_of(q.data(), drawn_inner.data() + static_cast<std::size_t>(k - 1) * stride);
         }
         inner = &memo.insert(std::move(drawn_inner));
