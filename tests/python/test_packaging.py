@@ -15,8 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import advplan
-
 REPO = Path(__file__).resolve().parents[2]
 #: Instructions an x86-64-v2 CPU lacks: VEX/EVEX-encoded ones (AVX, AVX2, FMA, AVX-512 — their
 #: mnemonics start with "v") and the scalar extensions of v3 (BMI1/2, LZCNT, MOVBE).
@@ -93,14 +91,11 @@ def test_the_wheel_plans_with_a_saved_network_without_torch(wheel: Path, tmp_pat
     out = subprocess.run([str(python), str(script), str(weights)], check=True, capture_output=True, text=True,
                          cwd=tmp_path).stdout
     assert "pip install 'advplan[train]'" in out
-    # The same plan as in the development environment, to the bit.
-    arm = advplan.human_arm()
-    encoder = advplan.MotionEncoder(arm, edge_step=0.15)
-    cost = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)),
-                                    (1.0, advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(weights))))])
-    problem = advplan.PlanningProblem(advplan.CollisionWorld(arm), np.zeros(7), np.array([0.6, 0.8, 0.2, 0.9, 0, 0, 0]), cost=cost)
-    here = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=300, seed=4, neighbour_radius=1.5)).solve(problem)
-    assert float(out.strip().splitlines()[-1]) == here.cost
+    # The same script in the development environment: the same plan, to the bit.
+    here = subprocess.run([sys.executable, str(script), str(weights)], check=True, capture_output=True, text=True,
+                          cwd=tmp_path).stdout
+    assert "training:" not in here  # torch is there: the trainer imports
+    assert float(out.strip().splitlines()[-1]) == float(here.strip().splitlines()[-1])
 
 
 def functions(shared_object: Path) -> list[tuple[int, int, str]]:

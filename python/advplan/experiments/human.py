@@ -270,13 +270,10 @@ class HumanExperiment:
         def line(pick) -> list[np.ndarray]:
             return [np.stack([q.start, pick(q, g)]) for q, g in zip(queries, human_goals, strict=True)]
 
-        def nearest(q: Query, _) -> np.ndarray:
-            return q.goals[np.argmin(np.linalg.norm(q.goals - q.start, axis=1))]
-
         def elbow_low(q: Query, _) -> np.ndarray:
             return q.goals[np.argmin([self.arm.link_positions(goal, ["elbow"])[0, 2] for goal in q.goals])]
 
-        out = {"straight_line": self.rmse_summary(humans, line(nearest)),
+        out = {"straight_line": self.rmse_summary(humans, line(lambda q, _: nearest_goal(q))),
                "oracle": self.rmse_summary(humans, line(lambda q, g: g))}
         if self.settings.goal == "hand":
             out["elbow_low"] = self.rmse_summary(humans, line(elbow_low))
@@ -339,9 +336,7 @@ class HumanExperiment:
             t = time.perf_counter()
             planned = plan(test_queries)
             # A test query without a plan counts as the straight line to its nearest goal.
-            paths = [r.path if len(r.path) >= 2 else
-                     np.stack([q.start, q.goals[np.argmin(np.linalg.norm(q.goals - q.start, axis=1))]])
-                     for r, q in zip(planned, test_queries)]
+            paths = [r.path if len(r.path) >= 2 else np.stack([q.start, nearest_goal(q)]) for r, q in zip(planned, test_queries)]
             save_paths(folder / "test_paths.npz", paths)
             record = grouped(lambda ix: self.rmse_summary([test_humans[i] for i in ix], [paths[i] for i in ix]))
             record["test_solved"] = float(np.mean([r.status == advplan.PlanStatus.exact for r in planned]))
@@ -419,6 +414,11 @@ class Retargeted(NamedTuple):
     queries: list[Query]
     kept: list[int]                #: the motion each query is made from
     human_goals: list[np.ndarray]  #: the human's own goal configuration per query (the oracle's goal)
+
+
+def nearest_goal(query: Query) -> np.ndarray:
+    """The goal of the query's set nearest its start in joint space."""
+    return query.goals[np.argmin(np.linalg.norm(query.goals - query.start, axis=1))]
 
 
 def swivel_reference(axis: np.ndarray) -> np.ndarray:
