@@ -33,9 +33,10 @@ sphere-study: setup
 sphere-ablation: setup
 	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
 
-# The motion capture experiment, into runs/human (MOCAP= the CMU database folder; resumes).
+# The committed motion capture results: hand goals, 3 seeds × 10 iterations → runs/human
+# (MOCAP= the CMU database folder; resumes).
 human: setup
-	$(VENV)/bin/advplan human --data $(MOCAP) --out runs/human --resume
+	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --out runs/human --resume
 
 test: setup
 	$(PY) -m ruff check python tests benchmarks

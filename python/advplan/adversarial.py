@@ -101,6 +101,15 @@ def load_networks(blobs: Sequence[bytes]) -> list[advplan.DiscriminatorNetwork]:
     return networks
 
 
+def heldout_auc(network: advplan.DiscriminatorNetwork, real: Sequence[np.ndarray], planned: Sequence[np.ndarray]) -> float:
+    """D's ROC AUC on whole motions, given as encodings (samples, width) each: unseen real motions
+    (positive) vs. the planner's motions for the same queries. NaN when either side is empty."""
+    if not len(real) or not len(planned):
+        return float("nan")
+    x = np.stack([*real, *planned]).astype(np.float32)
+    return D.roc_auc(network.forward(x), np.r_[np.ones(len(real)), np.zeros(len(planned))])
+
+
 def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
                 normalisation: str, edge_step: float, weights: list[bytes], weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
                 base_seed: int, indices: list[int], starts: list[np.ndarray], goals: list[np.ndarray]) -> list[advplan.PlanResult]:

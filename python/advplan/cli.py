@@ -17,9 +17,6 @@ def main(argv: list[str] | None = None) -> int:
     maze.add_argument("--seed", type=int, default=1)
     sphere = commands.add_parser("sphere", help="the invisible-sphere experiment (Virga et al., Section IV-A)")
     _add_run_arguments(sphere, default_iterations=10, quick="a few queries and small budgets (tests, CI)")
-    sphere.add_argument("--seed", type=int, default=0, help="run seed: derives the scene's, planner's and training's")
-    sphere.add_argument("--seeds", type=int, default=1,
-                        help="runs with seeds SEED … SEED+N−1, each in OUT/<placement>/seed_<s>/, summarised as mean ± sd")
     sphere.add_argument("--placement", action="append", default=None, metavar="NAME",
                         help="a committed placement (default, lower); repeat for several (default: default)")
     sphere.add_argument("--sphere", metavar="X,Y,Z,R", default=None, help="your own sphere: centre and radius (m, torso frame)")
@@ -63,12 +60,16 @@ def _add_run_arguments(command: argparse.ArgumentParser, default_iterations: int
                          help=f"adversarial iterations after the naive one (default {default_iterations})")
     command.add_argument("--quick", action="store_true", help=quick)
     command.add_argument("--resume", action="store_true", help="continue an interrupted run from its last complete iteration")
+    command.add_argument("--seed", type=int, default=0, help="run seed: derives the scene's (split's), planner's and training's")
+    command.add_argument("--seeds", type=int, default=1,
+                         help="runs with seeds SEED … SEED+N−1, each in its own folder under OUT, summarised as mean ± sd")
     command.add_argument("--ray", metavar="ADDRESS", default=None,
                          help="plan on a Ray cluster (an address, or 'local' for a Ray instance on this machine)")
 
 
 def _experiment(args: argparse.Namespace) -> int:
     """Runs `advplan sphere` or `advplan human` with the arguments of _add_run_arguments."""
+    import dataclasses
     from pathlib import Path
 
     if args.command == "sphere":
@@ -78,12 +79,16 @@ def _experiment(args: argparse.Namespace) -> int:
     else:
         from advplan.experiments.human import HumanExperiment as Experiment
         from advplan.experiments.human import HumanSettings as Settings
+        from advplan.experiments.human import run_study
         inputs, figures = (args.data,), "rmse.png, motions.png"
     settings = Settings.quick() if args.quick else Settings()
     if args.iterations is not None:
         settings.loop.iterations = args.iterations
+    if args.seeds < 1:
+        raise SystemExit(f"advplan {args.command}: --seeds must be ≥ 1, got {args.seeds}")
+    seeds = list(range(args.seed, args.seed + args.seeds))
     if args.command == "sphere":
-        return _sphere(args, settings)
+        return _sphere(args, settings, seeds)
     if args.goal is not None:
         settings.goal = args.goal
     if args.test_subjects is not None:
@@ -91,7 +96,12 @@ def _experiment(args: argparse.Namespace) -> int:
         if not subjects or not all(s.isdigit() for s in subjects):
             raise SystemExit(f"advplan human: --test-subjects takes subject numbers separated by commas, got {args.test_subjects!r}")
         settings.test_subjects = subjects
-    summary = Experiment(settings, *inputs, args.out).run(resume=args.resume, ray_address=args.ray)
+    if len(seeds) == 1:
+        summary = Experiment(dataclasses.replace(settings, seed=seeds[0]), *inputs, args.out).run(
+            resume=args.resume, ray_address=args.ray)
+    else:
+        summary = run_study(settings, *inputs, args.out, seeds, resume=args.resume, ray_address=args.ray)
+        figures = "rmse.png, and one run folder per seed (seed_<s>/: motions.png)"
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
     return 0
@@ -107,7 +117,7 @@ def _numbers(text: str, count: int, option: str) -> tuple[float, ...]:
     return values
 
 
-def _sphere(args: argparse.Namespace, settings) -> int:
+def _sphere(args: argparse.Namespace, settings, seeds: list[int]) -> int:
     """One run (one seed, one placement: OUT holds its iterations) or a study of several."""
     import dataclasses
     from pathlib import Path
@@ -127,9 +137,6 @@ def _sphere(args: argparse.Namespace, settings) -> int:
         if not r > 0:
             raise SystemExit(f"advplan sphere: the radius must be positive, got {r}")
         placements["custom"] = sphere.Placement((x, y, z), r, line[:3], line[3:])
-    if args.seeds < 1:
-        raise SystemExit(f"advplan sphere: --seeds must be ≥ 1, got {args.seeds}")
-    seeds = list(range(args.seed, args.seed + args.seeds))
     out = Path(args.out)
     if args.ablation:
         if args.placement or args.sphere:

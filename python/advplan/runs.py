@@ -93,3 +93,42 @@ def load_paths_and_arrays(path: Path) -> tuple[list[np.ndarray], dict[str, np.nd
         arrays = {name: data[name] for name in data.files if name not in ("states", "lengths")}
     offsets = np.concatenate([[0], np.cumsum(lengths)])
     return [states[offsets[i]:offsets[i + 1]] for i in range(len(lengths))], arrays
+
+
+def finished_run(run_dir: Path, iterations: int, experiment: dict[str, Any]) -> bool:
+    """The run in run_dir holds iterations 0 … `iterations`, made with these very experiment settings
+    (as its settings.json records them): a study may reuse it instead of running it again."""
+    recorded = run_dir / "settings.json"
+    return (len(complete_iterations(run_dir)) == iterations + 1 and recorded.is_file()
+            and json.loads(recorded.read_text()).get("experiment") == as_json(experiment))
+
+
+#: Unit suffixes of figure names: a figure's sd keeps its unit last (rmse_elbow_m → rmse_elbow_sd_m).
+_UNITS = ("_m", "_deg", "_s")
+
+
+def sd_name(figure: str) -> str:
+    """The name of a figure's standard deviation: <figure>_sd, before its unit suffix if it has one."""
+    for unit in _UNITS:
+        if figure.endswith(unit):
+            return f"{figure[: -len(unit)]}_sd{unit}"
+    return f"{figure}_sd"
+
+
+def mean_and_sd(records: list[dict[str, Any]], figures: tuple[str, ...]) -> dict[str, Any]:
+    """Of each figure the records hold: the mean, the sd (ddof 1; 0 for one record; sd_name) and the
+    values themselves (<figure>_runs)."""
+    row: dict[str, Any] = {}
+    for figure in figures:
+        values = [r[figure] for r in records if figure in r]
+        if values:
+            row[figure] = float(np.mean(values))
+            row[sd_name(figure)] = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+            row[f"{figure}_runs"] = [float(v) for v in values]
+    return row
+
+
+def aggregate(runs: list[list[dict[str, Any]]], figures: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Per iteration of several runs (seeds) with the same iterations: mean_and_sd of the figures."""
+    return [{"iteration": records[0]["iteration"], **mean_and_sd(list(records), figures)}
+            for records in zip(*runs, strict=True)]

@@ -185,11 +185,11 @@ def test_a_second_run_is_bit_identical_even_where_the_libraries_pick_other_kerne
 
 
 def test_aggregate_gives_mean_and_sd_over_seeds() -> None:
-    from advplan.experiments.sphere import aggregate
+    from advplan.runs import aggregate
 
     runs = [[{"iteration": 0, "success_rate": 0.2}, {"iteration": 1, "success_rate": 0.6, "val_auc": 0.7}],
             [{"iteration": 0, "success_rate": 0.4}, {"iteration": 1, "success_rate": 1.0, "val_auc": 0.9}]]
-    rows = aggregate(runs)
+    rows = aggregate(runs, ("success_rate", "val_auc"))
     assert rows[0]["success_rate"] == pytest.approx(0.3) and rows[0]["success_rate_sd"] == pytest.approx(np.std([0.2, 0.4], ddof=1))
     assert rows[1]["val_auc"] == pytest.approx(0.8) and rows[1]["success_rate_runs"] == [0.6, 1.0]
     assert "val_auc" not in rows[0]

@@ -29,8 +29,17 @@ import numpy as np
 import advplan
 from advplan import discriminator as D
 from advplan import human_motion as H
-from advplan.adversarial import AdversarialLoop, LoopSettings, Query
-from advplan.runs import complete_iterations, load_paths, save_paths, write_json, write_text
+from advplan.adversarial import AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.runs import (
+    complete_iterations,
+    finished_run,
+    load_paths,
+    mean_and_sd,
+    save_paths,
+    sd_name,
+    write_json,
+    write_text,
+)
 
 #: Virga et al., Table II: RMSE (m) of the naive planner and of the learned one.
 PAPER_RMSE = {"elbow": {"naive": 0.333, "learned": 0.272}, "hand": {"naive": 0.005, "learned": 0.001}}
@@ -62,7 +71,13 @@ class HumanSettings:
     rmse_points: int = 30
     #: Joint-space step for drawing plans densely before the RMSE (rad).
     rmse_resolution: float = 0.02
-    normalisation: str = "mean_direction"
+    #: "none", not the paper's "mean_direction": rotating every motion onto its mean direction hides
+    #: where gravity is, and the posture a person picks for a hand position depends on it. Measured
+    #: on a validation split of the training trials (a quarter of them; D trained on the rest
+    #: against straight joint lines, then asked to pick among a hand goal's postures, with the path
+    #: length): swivel error at the goal 23.7° with "none", 30.5° with "mean_direction", 28.5° for
+    #: the goal nearest in joint space.
+    normalisation: str = "none"
     #: Perturbed paths per training query that join the fakes (see HumanExperiment.perturbed_paths).
     perturbed_fakes: int = 0
     #: Standard deviation of the perturbation of their waypoints (rad).
@@ -262,21 +277,39 @@ class HumanExperiment:
             summary[figure.replace("_m", "_median_m") if figure.endswith("_m") else f"{figure}_median"] = float(np.median(values))
         return summary
 
-    def baselines(self, humans: list[np.ndarray], queries: list[Query], human_goals: list[np.ndarray]) -> dict[str, Any]:
+    def demonstrated_postures(self, demonstrations: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Where the training motions (scaled key points) end: wrist positions (N, 3) and swivel angles (N,)."""
+        ends = np.array([d[-1] for d in demonstrations]).reshape(-1, 3, 3)
+        return ends[:, 2], swivel_angle(ends)
+
+    def baselines(self, humans: list[np.ndarray], queries: list[Query], human_goals: list[np.ndarray],
+                  demonstrated: tuple[np.ndarray, np.ndarray]) -> dict[str, Any]:
         """Straight joint lines from the start to a goal each baseline picks: the goal of the set
         nearest in joint space ("straight_line"); the one with the elbow lowest ("elbow_low": the
         minimum-potential-energy posture rule, which keeps the upper arm hanging as far as the hand
-        goal allows); the human's own goal configuration ("oracle", the floor)."""
+        goal allows); the one whose swivel is nearest the mean swivel of the NEIGHBOURS training
+        motions that end nearest the wrist goal ("nearest_demonstrations": a regression of the posture
+        on the hand position, learned from the demonstrations and told what a swivel angle is — what
+        a learner that chooses postures well should reach); the human's own goal configuration
+        ("oracle", the floor). `demonstrated`: demonstrated_postures of the training motions."""
         def line(pick) -> list[np.ndarray]:
             return [np.stack([q.start, pick(q, g)]) for q, g in zip(queries, human_goals, strict=True)]
 
         def elbow_low(q: Query, _) -> np.ndarray:
             return q.goals[np.argmin([self.arm.link_positions(goal, ["elbow"])[0, 2] for goal in q.goals])]
 
+        def demonstrated_swivel(q: Query, _) -> np.ndarray:
+            wrists, swivels = demonstrated
+            points = np.stack([self.arm.link_positions(goal, KEY_LINKS) for goal in q.goals])
+            nearest = np.argsort(np.linalg.norm(wrists - points[0, 2], axis=1))[:NEIGHBOURS]
+            target = np.arctan2(np.sin(swivels[nearest]).mean(), np.cos(swivels[nearest]).mean())
+            return q.goals[np.argmin(np.abs(wrap_angle(swivel_angle(points) - target)))]
+
         out = {"straight_line": self.rmse_summary(humans, line(lambda q, _: nearest_goal(q))),
                "oracle": self.rmse_summary(humans, line(lambda q, g: g))}
         if self.settings.goal == "hand":
             out["elbow_low"] = self.rmse_summary(humans, line(elbow_low))
+            out["nearest_demonstrations"] = self.rmse_summary(humans, line(demonstrated_swivel))
         return out
 
     # ---- the run ----
@@ -327,8 +360,11 @@ class HumanExperiment:
                     out[name] = summarise(indices) if len(indices) else {}
             return out
 
+        demonstrated = self.demonstrated_postures([self.scaled(p) for p in train.points])
         baselines = grouped(lambda ix: self.baselines([test_humans[i] for i in ix], [test_queries[i] for i in ix],
-                                                      [retargeted.human_goals[i] for i in ix]))
+                                                      [retargeted.human_goals[i] for i in ix], demonstrated))
+        # The test motions as D sees demonstrations (redrawn like them), for its held-out AUC.
+        test_encodings = [self.encoder.encode_key_points(self.sparse(h)) for h in test_humans]
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             if iteration not in s.evaluate_iterations and iteration != s.loop.iterations:
@@ -340,12 +376,20 @@ class HumanExperiment:
             save_paths(folder / "test_paths.npz", paths)
             record = grouped(lambda ix: self.rmse_summary([test_humans[i] for i in ix], [paths[i] for i in ix]))
             record["test_solved"] = float(np.mean([r.status == advplan.PlanStatus.exact for r in planned]))
+            weights = folder / "weights.safetensors"
+            if weights.is_file():  # this iteration's D: the unseen human motions vs. the planner's for their queries
+                record["d_heldout_auc"] = heldout_auc(advplan.DiscriminatorNetwork.load(str(weights)), test_encodings,
+                                                      [self.encoder.encode(p) for p in paths])
             record["evaluate_seconds"] = time.perf_counter() - t
             return record
 
         demonstrations = [self.sparse(p) for p in train.points]
         extra_fakes = self.perturbed_paths(train_queries, s.seed + 7)
-        loop = AdversarialLoop(self.world, self.encoder, demonstrations, train_queries, s.loop, self.run_dir, evaluate,
+        # The planner's and the training's seeds derive from the run seed, like the split's.
+        loop_settings = dataclasses.replace(
+            s.loop, seed=advplan.derive_seed(s.seed, 1) % 2**31,
+            training=dataclasses.replace(s.loop.training, seed=advplan.derive_seed(s.seed, 2) % 2**31))
+        loop = AdversarialLoop(self.world, self.encoder, demonstrations, train_queries, loop_settings, self.run_dir, evaluate,
                                key_point_demonstrations=True, progress=progress, ray_address=ray_address,
                                world_factory=world, experiment=dataclasses.asdict(s),
                                extra_fakes=extra_fakes)
@@ -474,25 +518,35 @@ def resample_by_arc_length(points: np.ndarray, count: int) -> np.ndarray:
     return np.stack([np.interp(targets, arc, flat[:, c]) for c in range(flat.shape[1])], axis=1).reshape(count, *points.shape[1:])
 
 
+#: Training motions the nearest_demonstrations baseline averages the swivel of.
+NEIGHBOURS = 20
 BASELINE_NAMES = {"straight_line": "straight joint line (to the nearest goal)",
                   "elbow_low": "elbow as low as possible (minimum potential energy), straight line",
+                  "nearest_demonstrations": f"swivel of the {NEIGHBOURS} demonstrations ending nearest the wrist goal, straight line",
                   "oracle": "the human's own goal configuration, straight line (floor)"}
 
 
 def table(summary: dict[str, Any]) -> str:
     """The test motions' figures per method: baselines, naive RRT*, the evaluated iterations; one
-    table for all test motions and, with test subjects, one per group."""
+    table for all test motions and, with test subjects, one per group. A study's (run_study) cells
+    are mean ± sd over its seeds."""
     last = summary["iterations"][-1]["iteration"]
+
+    def cell(figures: dict[str, Any], figure: str, digits: int) -> str:
+        if figure not in figures:
+            return "–"
+        sd = figures.get(sd_name(figure))
+        return f"{figures[figure]:.{digits}f}" + (f" ± {sd:.{digits}f}" if sd is not None and "seeds" in summary else "")
 
     def rows(pick) -> list[str]:
         lines = [("| method | elbow RMSE (m) | hand RMSE (m) | elbow at goal (m) | swivel at goal (°) | swivel RMS (°) | "
-                 "elbow, paper | D val. AUC |"), "|---|---:|---:|---:|---:|---:|---:|---:|"]
+                 "elbow, paper | D val. AUC | D held-out AUC |"), "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
 
-        def line(name: str, figures: dict[str, float], paper: str = "–", auc: str = "–") -> str:
-            if not figures:
-                return f"| {name} | – | – | – | – | – | {paper} | {auc} |"
-            return (f"| {name} | {figures['rmse_elbow_m']:.3f} | {figures['rmse_hand_m']:.3f} | {figures['goal_elbow_error_m']:.3f} | "
-                    f"{figures['swivel_error_deg']:.1f} | {figures['swivel_rms_deg']:.1f} | {paper} | {auc} |")
+        def line(name: str, figures: dict[str, Any], paper: str = "–", auc: dict[str, Any] | None = None) -> str:
+            cells = [cell(figures, f, d) for f, d in (("rmse_elbow_m", 3), ("rmse_hand_m", 3), ("goal_elbow_error_m", 3),
+                                                      ("swivel_error_deg", 1), ("swivel_rms_deg", 1))]
+            aucs = [cell(auc or {}, f, 2) for f in ("val_auc", "d_heldout_auc")]
+            return f"| {name} | " + " | ".join([*cells, paper, *aucs]) + " |"
 
         for key, name in BASELINE_NAMES.items():
             if key in summary["baselines"]:
@@ -503,10 +557,12 @@ def table(summary: dict[str, Any]) -> str:
             i = record["iteration"]
             paper = PAPER_RMSE["elbow"]["naive" if i == 0 else "learned"] if i in (0, last) else None
             lines.append(line("naive RRT* (iteration 0)" if i == 0 else f"iteration {i}", pick(record),
-                              f"{paper:.3f}" if paper else "–", f"{record['val_auc']:.2f}" if "val_auc" in record else "–"))
+                              f"{paper:.3f}" if paper else "–", record))
         return lines
 
-    lines = [f"Goal mode: {summary.get('goal_mode', 'configuration')}.", ""]
+    seeds = f"seeds {summary['seeds']}, mean ± sd over them; " if "seeds" in summary else ""
+    lines = [(f"Goal mode: {summary.get('goal_mode', 'configuration')}; {seeds}normalisation "
+              f"{summary['settings']['normalisation']}."), ""]
     groups = [g for g in summary.get("test_groups", {}) if g != "all"]
     if groups:
         lines += [f"All {summary['test_queries']} test motions:", ""]
@@ -520,11 +576,67 @@ def table(summary: dict[str, Any]) -> str:
     lines.append(f"{summary['motions']} motions from {summary['trials']} trials; {summary['training_motions']} training motions "
                  f"({summary['demonstration_samples']} demonstration samples with prefixes), {summary['training_queries']} "
                  f"training queries, {summary['test_queries']} test queries; wall time {summary['wall_time_s']:.0f} s.")
-    stage = ", ".join(f"{k} {v:.1f}" for k, v in summary["stages"].items())
+    if "stages" in summary:
+        lines.append("Stages: " + ", ".join(f"{k} {v:.1f}" for k, v in summary["stages"].items()) + ".")
     per_iteration = [f"{r['iteration']}: plan {r['plan_seconds']:.0f} s" + (f", train {r['train_seconds']:.0f} s" if "train_seconds" in r else "")
-                     for r in summary["iterations"]]
-    lines.append(f"Stages: {stage}; per iteration: " + "; ".join(per_iteration) + ".")
+                     + (f", evaluate {r['evaluate_seconds']:.0f} s" if "evaluate_seconds" in r else "") for r in summary["iterations"]]
+    lines.append("Per iteration" + (" (mean over the seeds)" if seeds else "") + ": " + "; ".join(per_iteration) + ".")
     return "\n".join(lines) + "\n"
+
+
+# ---- several seeds ----
+
+#: What run_study aggregates per iteration and per baseline: mean and sd over the seeds.
+STUDY_FIGURES = ("rmse_elbow_m", "rmse_hand_m", "goal_elbow_error_m", "goal_hand_error_m", "swivel_error_deg",
+                 "swivel_rms_deg", "rmse_elbow_median_m", "swivel_error_deg_median", "d_heldout_auc", "val_auc",
+                 "test_solved", "plan_seconds", "train_seconds", "evaluate_seconds")
+#: Counts that may differ between seeds (the split is seeded): reported as the list over the seeds.
+STUDY_COUNTS = ("training_motions", "test_motions", "training_queries", "test_queries", "demonstration_samples")
+
+
+def _mean_and_sd_with_groups(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """mean_and_sd of the study's figures, and of each test group's (nested dicts) beside them."""
+    row = mean_and_sd(records, STUDY_FIGURES)
+    for group in ("heldout_trials", "unseen_subjects"):
+        present = [r[group] for r in records if r.get(group)]
+        if present:
+            row[group] = mean_and_sd(present, STUDY_FIGURES)
+    return row
+
+
+def run_study(settings: HumanSettings, database: str | Path, out: str | Path, seeds: list[int], *,
+              resume: bool = False, progress: bool = True, ray_address: str | None = None,
+              cache_dir: str | Path | None = None) -> dict[str, Any]:
+    """The experiment once per seed (the trial split, the planner's and the training's seeds all
+    derive from it), each in out/seed_<seed>/ (resumable on its own); out/results.json holds every
+    baseline and evaluated iteration as mean and sd over the seeds, results.md and rmse.png show them."""
+    out = Path(out)
+    if not seeds:
+        raise ValueError("run_study: needs at least one seed")
+    wall = time.perf_counter()
+    summaries = []
+    for seed in seeds:
+        one = dataclasses.replace(settings, seed=seed)
+        run_dir = out / f"seed_{seed}"
+        if resume and (run_dir / "results.json").is_file() and finished_run(run_dir, one.loop.iterations, dataclasses.asdict(one)):
+            summaries.append(json.loads((run_dir / "results.json").read_text()))
+        else:
+            summaries.append(HumanExperiment(one, database, run_dir, cache_dir).run(resume=resume, progress=progress,
+                                                                                    ray_address=ray_address))
+    first = summaries[0]
+    study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
+             "database": str(database), "motions": first["motions"], "trials": first["trials"],
+             **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
+             "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
+             "kernels": D.kernel_report(), "wall_time_s": time.perf_counter() - wall,
+             "baselines": {name: _mean_and_sd_with_groups([s["baselines"][name] for s in summaries])
+                           for name in first["baselines"]},
+             "iterations": [{"iteration": records[0]["iteration"], **_mean_and_sd_with_groups(list(records))}
+                            for records in zip(*(s["iterations"] for s in summaries), strict=True)]}
+    write_json(out / "results.json", study)
+    write_text(out / "results.md", table(study))
+    plot_rmse(study, out / "rmse.png")
+    return study
 
 
 def plot_rmse(summary: dict[str, Any], out: Path) -> None:
@@ -541,9 +653,12 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
     panels = (("rmse_elbow_m", "elbow RMSE (m)", "elbow"), ("rmse_hand_m", "hand RMSE (m)", "hand"),
               ("swivel_error_deg", "swivel error at the goal (°)", None))
     figure, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    styles = {"straight_line": ("0.5", ":"), "elbow_low": ("tab:orange", "-."), "oracle": ("tab:green", "--")}
+    styles = {"straight_line": ("0.5", ":"), "elbow_low": ("tab:orange", "-."),
+              "nearest_demonstrations": ("tab:purple", (0, (5, 1))), "oracle": ("tab:green", "--")}
     for axis, (key, label, paper) in zip(axes, panels):
-        axis.plot(its, [r[key] for r in records], "o-", label="advplan (test motions)")
+        # A study's records carry the sd over its seeds: drawn as error bars.
+        axis.errorbar(its, [r[key] for r in records], yerr=[r.get(sd_name(key), 0.0) for r in records], fmt="o-",
+                      capsize=3, label="advplan (test motions)" + (f", {len(summary['seeds'])} seeds" if "seeds" in summary else ""))
         for name, (colour, style) in styles.items():
             if name in summary["baselines"]:
                 axis.axhline(summary["baselines"][name][key], color=colour, ls=style, label=BASELINE_NAMES[name])

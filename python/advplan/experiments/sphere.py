@@ -23,10 +23,11 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
-from advplan.adversarial import AdversarialLoop, LoopSettings, Query
+from advplan.adversarial import AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
-    as_json,
+    aggregate,
     complete_iterations,
+    finished_run,
     load_paths,
     save_paths,
     write_json,
@@ -182,8 +183,9 @@ class SphereExperiment:
             weights = folder / "weights.safetensors"
             if weights.is_file():  # this iteration's D: unseen demonstrations vs. the planner's held-out motions
                 planned = [r.path for r in held if len(r.path) >= 2]
-                record["d_heldout_auc"] = heldout_auc(advplan.DiscriminatorNetwork.load(str(weights)), encoder,
-                                                      heldout_demonstrations, planned)
+                record["d_heldout_auc"] = heldout_auc(advplan.DiscriminatorNetwork.load(str(weights)),
+                                                      [encoder.encode(p) for p in heldout_demonstrations],
+                                                      [encoder.encode(p) for p in planned])
             return record
 
         loop = AdversarialLoop(self.free, encoder, demonstrations, train_queries, loop_settings, self.run_dir, evaluate,
@@ -253,15 +255,6 @@ class SphereExperiment:
         figure.tight_layout()
         figure.savefig(out, dpi=110)
         plt.close(figure)
-
-
-def heldout_auc(network: advplan.DiscriminatorNetwork, encoder: advplan.MotionEncoder, real: list[np.ndarray],
-                planned: list[np.ndarray]) -> float:
-    """D's ROC AUC on whole motions: unseen demonstrations (positive) vs. planner motions."""
-    if not real or not planned:
-        return float("nan")
-    x = np.stack([encoder.encode(p) for p in [*real, *planned]]).astype(np.float32)
-    return D.roc_auc(network.forward(x), np.r_[np.ones(len(real)), np.zeros(len(planned))])
 
 
 def table(summary: dict[str, Any]) -> str:
@@ -344,7 +337,7 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
         for seed in seeds:
             one = dataclasses.replace(settings, seed=seed, **dataclasses.asdict(placement))
             run_dir = out / name / f"seed_{seed}"
-            if resume and (run_dir / "results.json").is_file() and _finished(run_dir, one):
+            if resume and (run_dir / "results.json").is_file() and finished_run(run_dir, one.loop.iterations, dataclasses.asdict(one)):
                 summary = json.loads((run_dir / "results.json").read_text())
             else:
                 summary = SphereExperiment(one, run_dir).run(resume=resume, progress=progress, ray_address=ray_address)
@@ -355,34 +348,12 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
         study["placements"].append({"name": name, **dataclasses.asdict(placements[name]),
                                     "training_queries": summaries[0]["training_queries"],
                                     "heldout_queries": summaries[0]["heldout_queries"],
-                                    "iterations": aggregate([s["iterations"] for s in summaries])})
+                                    "iterations": aggregate([s["iterations"] for s in summaries], STUDY_FIGURES)})
     study["iterations"] = study["placements"][0]["iterations"]
     write_json(out / "results.json", study)
     write_text(out / "results.md", study_table(study))
     plot_study(study, out / "success.png")
     return study
-
-
-def _finished(run_dir: Path, settings: SphereSettings) -> bool:
-    """The run in run_dir holds every iteration, made with these very settings."""
-    recorded = run_dir / "settings.json"
-    return (len(complete_iterations(run_dir)) == settings.loop.iterations + 1 and recorded.is_file()
-            and json.loads(recorded.read_text()).get("experiment") == as_json(dataclasses.asdict(settings)))
-
-
-def aggregate(runs: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
-    """Per iteration: the mean of every figure over the runs, and its sd (ddof 1) as <figure>_sd."""
-    iterations = []
-    for records in zip(*runs, strict=True):
-        row: dict[str, Any] = {"iteration": records[0]["iteration"]}
-        for figure in STUDY_FIGURES:
-            values = [r[figure] for r in records if figure in r]
-            if values:
-                row[figure] = float(np.mean(values))
-                row[f"{figure}_sd"] = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-                row[f"{figure}_runs"] = [float(v) for v in values]
-        iterations.append(row)
-    return iterations
 
 
 def study_table(study: dict[str, Any]) -> str:
