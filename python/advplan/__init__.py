@@ -5,7 +5,7 @@ The C++ engine lives in ``advplan._core``; this package re-exports its public pa
 
 from __future__ import annotations
 
-from advplan._core import Error, FileNotFound, __version__
+from advplan._core import LIMITS, Error, FileNotFound, __version__
 from advplan._core.collision import Clearance, CollisionReport, CollisionWorld, Shape
 from advplan._core.model import RobotModel
 from advplan._core.motion import MotionEncoder
@@ -34,6 +34,7 @@ from advplan._core.planning import (
 from advplan.robots import data_dir, human_arm, kuka_iiwa, panda
 
 __all__ = [
+    "LIMITS",
     "CartesianPathLength",
     "Clearance",
     "CollisionReport",

@@ -10,7 +10,6 @@ kill from its last complete iteration, and ends with the same results as an unin
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -26,6 +25,7 @@ from advplan.runs import (
     as_json,
     complete_iterations,
     load_paths,
+    read_json,
     save_paths,
     write_json,
 )
@@ -294,12 +294,12 @@ class AdversarialLoop:
         if done and not resume:
             raise FileExistsError(f"{self.run_dir} already holds iterations {done}; resume, or choose another folder")
         if done:
-            saved = json.loads(settings_file.read_text())
+            saved = read_json(settings_file)
             for part in ("settings", "experiment"):
                 if saved.get(part, {}) != as_json(recorded[part]):
                     raise ValueError(f"{settings_file}: the run was started with other {part}; resume with the same ones")
         write_json(settings_file, recorded)
-        metrics = [json.loads((self.run_dir / f"iteration_{i:03d}" / "metrics.json").read_text()) for i in done]
+        metrics = [read_json(self.run_dir / f"iteration_{i:03d}" / "metrics.json") for i in done]
         if done != list(range(len(done))):
             raise ValueError(f"{self.run_dir}: iterations {done} are not consecutive from 0")
         from tqdm.auto import tqdm

@@ -13,6 +13,10 @@ from pathlib import Path
 import numpy as np
 
 INCH = 0.0254
+#: What the readers accept (docs/bad-inputs.md): beyond these a MocapError names the file, the line
+#: and the limit, before the work grows with the input. The CMU database's largest file is about
+#: 10 MB, its skeletons have 31 bones (38 BVH joints) at most 8 levels deep, its rates 60–120 Hz.
+LIMITS = {"file_bytes": 256 << 20, "joints": 256, "depth": 64, "frame_rate_hz": (1.0, 10_000.0)}
 
 
 class MocapError(ValueError):
@@ -27,6 +31,10 @@ def _read_lines(path: Path, kind: str) -> list[str]:
     """The file's lines, numbered as an editor numbers them (only \\n ends a line; a \\r before it
     is dropped). Text that is not UTF-8 is a MocapError naming the line of the first bad byte."""
     try:
+        size = path.stat().st_size
+        if size > LIMITS["file_bytes"]:
+            raise _fail(path, 1, f"the {kind} file is {size} bytes, more than the {LIMITS['file_bytes'] >> 20} MiB "
+                                 "a motion file may take")
         data = path.read_bytes()
     except OSError as error:
         raise FileNotFoundError(f"cannot read {kind} file {path}: {error}") from error
@@ -134,6 +142,8 @@ def read_bvh(path: str | Path) -> BvhMotion:
                 raise _fail(path, i + 1, "JOINT outside a joint's braces")
             if words[1] in joints:
                 raise _fail(path, i + 1, f"joint {words[1]!r} defined twice")
+            if len(joints) == LIMITS["joints"]:
+                raise _fail(path, i + 1, f"more than {LIMITS['joints']} joints")
             joints.append(words[1])
             parents.append(stack[-1] if stack else -1)
             offsets.append([0.0, 0.0, 0.0])
@@ -147,6 +157,8 @@ def read_bvh(path: str | Path) -> BvhMotion:
             if pending == -2:
                 end_site_depth += 1
             elif pending >= 0:
+                if len(stack) == LIMITS["depth"]:
+                    raise _fail(path, i + 1, f"joints nest deeper than {LIMITS['depth']} levels")
                 stack.append(pending)
             else:
                 raise _fail(path, i + 1, "'{' without a joint")
@@ -196,8 +208,10 @@ def read_bvh(path: str | Path) -> BvhMotion:
         frame_time = float(lines[i + 2].split(":")[1])
     except (IndexError, ValueError) as error:
         raise _fail(path, i + 2, "expected 'Frames: N' and 'Frame Time: T' after MOTION") from error
-    if not (np.isfinite(frame_time) and frame_time > 0) or n_frames < 0:
-        raise _fail(path, i + 2, f"Frames must be ≥ 0 and Frame Time positive, got {n_frames} and {frame_time}")
+    slowest, fastest = LIMITS["frame_rate_hz"]
+    if not (np.isfinite(frame_time) and 1 / fastest <= frame_time <= 1 / slowest) or n_frames < 0:
+        raise _fail(path, i + 3, f"Frames must be ≥ 0 and Frame Time within [1/{fastest:g}, 1/{slowest:g}] s, "
+                                 f"got {n_frames} and {frame_time}")
     width = sum(len(c) for c in channels)
     rows = [(number, line) for number, line in enumerate(lines[i + 3:], start=i + 4) if line.strip()]
     if len(rows) != n_frames:
@@ -286,6 +300,8 @@ def read_asf(path: str | Path) -> AsfSkeleton:
                                 bone["axis_order"], bone["dof"])
                     if b.name in bones or b.name == "root":
                         raise _fail(path, number, f"bone {b.name!r} defined twice")
+                    if len(bones) == LIMITS["joints"]:
+                        raise _fail(path, number, f"more than {LIMITS['joints']} bones")
                     bones[b.name] = b
                     bone = None
                 elif bone is not None and words[0] == "name":
@@ -319,13 +335,16 @@ def read_asf(path: str | Path) -> AsfSkeleton:
             if name != "root" and name not in bones:
                 raise _fail(path, len(lines), f"the hierarchy names an unknown bone {name!r}")
     # A tree from the root: no bone with two parents, no cycle (forward kinematics walks it).
-    seen, stack = {"root"}, ["root"]
+    seen, stack = {"root"}, [("root", 0)]
     while stack:
-        for kid in children.get(stack.pop(), []):
+        parent, depth = stack.pop()
+        for kid in children.get(parent, []):
             if kid in seen:
                 raise _fail(path, len(lines), f"the hierarchy reaches bone {kid!r} twice (two parents or a cycle)")
+            if depth == LIMITS["depth"]:
+                raise _fail(path, len(lines), f"the hierarchy nests bones deeper than {LIMITS['depth']} levels (at {kid!r})")
             seen.add(kid)
-            stack.append(kid)
+            stack.append((kid, depth + 1))
     return AsfSkeleton(path, bones, children, length_unit, root_order)
 
 
@@ -381,7 +400,7 @@ def amc_transforms(skeleton: AsfSkeleton, motion: AmcMotion, bones: list[str]) -
     end: dict[str, np.ndarray] = {"root": translation}
     rotation: dict[str, np.ndarray] = {"root": root_rotation}
 
-    def visit(parent: str) -> None:
+    def visit(parent: str) -> None:  # recursion as deep as the hierarchy: read_asf bounds it (LIMITS["depth"])
         for name in skeleton.children.get(parent, []):
             bone = skeleton.bones[name]
             c = _euler(bone.axis[None][:, ::-1], bone.axis_order[::-1])[0]  # Rz · Ry · Rx for "XYZ"

@@ -5,12 +5,39 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+#: What the run-folder readers accept (docs/bad-inputs.md): a run folder may come from someone else
+#: (a shared run, a resumed one), so its files are untrusted like any other. A run's own files are
+#: far smaller (the committed runs' largest JSON is 0.2 MB, their largest npz a few MB unpacked).
+LIMITS = {"json_bytes": 64 << 20, "npz_bytes": 1 << 30}
+_ITERATION = re.compile(r"^iteration_(\d{3,})$")
+
+
+class RunFolderError(ValueError):
+    """A file in a run folder that cannot be read as what it should be; the message names the file."""
+
+
+def read_json(path: Path) -> Any:
+    """A JSON file of a run folder, within LIMITS["json_bytes"]; RunFolderError naming the file (and
+    the line) when it is not JSON."""
+    path = Path(path)
+    size = path.stat().st_size
+    if size > LIMITS["json_bytes"]:
+        raise RunFolderError(f"{path}: {size} bytes, more than the {LIMITS['json_bytes']} bytes a run's JSON file may take")
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise RunFolderError(f"{path}: not UTF-8 text (byte {error.start})") from None
+    except json.JSONDecodeError as error:
+        raise RunFolderError(f"{path}:{error.lineno}:{error.colno}: not JSON: {error.msg}") from None
 
 
 def write_json(path: Path, payload: Any) -> None:
@@ -64,8 +91,9 @@ def complete_iterations(run: Path) -> list[int]:
     """Indices of the complete iteration folders, in order."""
     found = []
     for child in run.glob("iteration_*"):
-        if child.is_dir() and (child / "metrics.json").is_file():
-            found.append(int(child.name.split("_")[1]))
+        match = _ITERATION.match(child.name)
+        if match and child.is_dir() and (child / "metrics.json").is_file():
+            found.append(int(match.group(1)))
     return sorted(found)
 
 
@@ -87,10 +115,35 @@ def load_paths(path: Path) -> list[np.ndarray]:
 
 
 def load_paths_and_arrays(path: Path) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
-    """What save_paths wrote: the paths, and the arrays stored beside them."""
-    with np.load(path, allow_pickle=False) as data:
-        states, lengths = data["states"], data["lengths"]
-        arrays = {name: data[name] for name in data.files if name not in ("states", "lengths")}
+    """What save_paths wrote: the paths, and the arrays stored beside them. Checked before it is
+    trusted: at most LIMITS["npz_bytes"] unpacked (judged from the archive's directory, before
+    anything is inflated), no pickles, path lengths ≥ 0 that add up to the states, finite states;
+    RunFolderError naming the file otherwise."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            unpacked = sum(member.file_size for member in archive.infolist())
+        if unpacked > LIMITS["npz_bytes"]:
+            raise RunFolderError(f"{path}: {unpacked} bytes unpacked, more than the {LIMITS['npz_bytes']} bytes "
+                                 "a run's npz file may take")
+        with np.load(path, allow_pickle=False) as data:
+            missing = {"states", "lengths"} - set(data.files)
+            if missing:
+                raise RunFolderError(f"{path}: no {sorted(missing)} (not written by save_paths)")
+            states, lengths = data["states"], data["lengths"]
+            arrays = {name: data[name] for name in data.files if name not in ("states", "lengths")}
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+        if isinstance(error, RunFolderError | FileNotFoundError):
+            raise
+        raise RunFolderError(f"{path}: not a readable npz file ({error})") from None
+    if lengths.ndim != 1 or lengths.dtype.kind not in "iu" or (lengths < 0).any() or (lengths > len(states)).any():
+        raise RunFolderError(f"{path}: 'lengths' must be whole numbers 0 … {len(states)}, got {lengths.dtype} "
+                             f"of shape {lengths.shape}")
+    if int(lengths.sum()) != len(states):  # each ≤ len(states): the int64 sum cannot wrap
+        raise RunFolderError(f"{path}: the path lengths add up to {int(lengths.sum())}, the file holds {len(states)} states")
+    if states.dtype.kind != "f" or not np.isfinite(states).all():
+        raise RunFolderError(f"{path}: 'states' must be finite floating-point numbers, got {states.dtype}"
+                             + (" with NaN or infinity" if states.dtype.kind == "f" else ""))
     offsets = np.concatenate([[0], np.cumsum(lengths)])
     return [states[offsets[i]:offsets[i + 1]] for i in range(len(lengths))], arrays
 
@@ -100,7 +153,7 @@ def finished_run(run_dir: Path, iterations: int, experiment: dict[str, Any]) -> 
     (as its settings.json records them): a study may reuse it instead of running it again."""
     recorded = run_dir / "settings.json"
     return (len(complete_iterations(run_dir)) == iterations + 1 and recorded.is_file()
-            and json.loads(recorded.read_text()).get("experiment") == as_json(experiment))
+            and read_json(recorded).get("experiment") == as_json(experiment))
 
 
 #: Unit suffixes of figure names: a figure's sd keeps its unit last (rmse_elbow_m → rmse_elbow_sd_m).

@@ -240,7 +240,7 @@ def test_a_run_does_not_resume_with_other_experiment_settings(shared_data: Path,
     settings = X.HumanSettings.quick()
     settings.loop.iterations = 0
     X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run", cache_dir=tmp_path).run(progress=False)
-    settings.normalisation = "none"
+    settings.normalisation = "mean_direction"
     with pytest.raises(ValueError, match="started with other experiment"):
         X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run", cache_dir=tmp_path).run(resume=True,
                                                                                                         progress=False)

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "advplan/error.hpp"
+#include "advplan/limits.hpp"
 #include "model/xml_text.hpp"
 
 namespace advplan::detail {
@@ -26,12 +27,18 @@ std::string required_attribute(const TiXmlElement* element, const char* attribut
 }  // namespace
 
 std::string read_text_file(const std::string& path, const std::string& what) {
-  std::ifstream file(path, std::ios::binary);
+  std::ifstream file(path, std::ios::binary | std::ios::ate);
   if (!file) throw FileNotFound("cannot open " + what + " '" + path + "'");
-  std::ostringstream contents;
-  contents << file.rdbuf();
-  if (file.bad()) throw Error("cannot read " + what + " '" + path + "'");
-  return contents.str();
+  const std::streamoff size = file.tellg();
+  if (size < 0) throw Error("cannot tell the size of " + what + " '" + path + "'");
+  if (static_cast<std::uint64_t>(size) > limits::kDescriptionBytes) {  // refused before it is read
+    throw Error(what + " '" + path + "' is " + std::to_string(size) + " bytes, more than the " +
+                std::to_string(limits::kDescriptionBytes >> 20) + " MiB a robot description may take");
+  }
+  file.seekg(0);
+  std::string contents(static_cast<std::size_t>(size), '\0');
+  if (!file.read(contents.data(), size)) throw Error("cannot read " + what + " '" + path + "'");
+  return contents;
 }
 
 SrdfContents parse_srdf(const std::string& xml, const std::string& source) {
@@ -67,6 +74,10 @@ SrdfContents parse_srdf(const std::string& xml, const std::string& source) {
   }
   for (const TiXmlElement* pair = robot->FirstChildElement("disable_collisions"); pair != nullptr;
        pair = pair->NextSiblingElement("disable_collisions")) {
+    if (contents.disabled_pairs.size() >= static_cast<std::size_t>(limits::kSrdfPairs)) {
+      throw Error(source + ":" + std::to_string(pair->Row()) + ": more than " + std::to_string(limits::kSrdfPairs) +
+                  " <disable_collisions> entries");
+    }
     contents.disabled_pairs.push_back(
         {required_attribute(pair, "link1", source), required_attribute(pair, "link2", source), pair->Row()});
   }

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "advplan/error.hpp"
+#include "advplan/limits.hpp"
 #include "advplan/model/robot_model.hpp"
 #include "model/srdf.hpp"
 #include "model/xml_text.hpp"
@@ -125,6 +126,9 @@ void check_tree(const TiXmlDocument& document, const std::string& source) {
   std::map<std::string, const TiXmlElement*> links, joints;
   std::map<std::string, std::string> parent_of;
   for (const TiXmlElement* e = robot->FirstChildElement("link"); e; e = e->NextSiblingElement("link")) {
+    if (links.size() >= static_cast<std::size_t>(limits::kLinks)) {
+      throw Error(where(e) + "more than " + std::to_string(limits::kLinks) + " links");
+    }
     const char* name = e->Attribute("name");
     if (name == nullptr) throw Error(where(e) + "a <link> without a name");
     if (!links.emplace(name, e).second) throw Error(where(e) + "link '" + name + "' is not unique");

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "advplan/error.hpp"
+#include "advplan/limits.hpp"
 #include "nn/conv_kernels.hpp"
 
 namespace advplan {
@@ -26,9 +27,9 @@ std::string shape_string(const std::vector<long long>& shape) {
   return out + "]";
 }
 
-/// A weights file is read whole; advplan's networks take tens of kilobytes, so anything beyond this
-/// is not a discriminator (and reading it would only spend the user's memory).
-constexpr std::uint64_t kMaxFileBytes = std::uint64_t{256} << 20;
+/// A weights file is read whole; advplan's networks take tens of kilobytes, so anything beyond the
+/// limit is not a discriminator (and reading it would only spend the user's memory).
+constexpr std::uint64_t kMaxFileBytes = limits::kWeightBytes;
 
 /// One tensor's entry in the header, its extent already checked against the data section.
 struct TensorEntry {

@@ -17,7 +17,6 @@ goal configuration as the floor) and naive RRT* (iteration 0).
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
 from itertools import pairwise
@@ -35,6 +34,7 @@ from advplan.runs import (
     finished_run,
     load_paths,
     mean_and_sd,
+    read_json,
     save_paths,
     sd_name,
     write_json,
@@ -411,7 +411,7 @@ class HumanExperiment:
 
     def figures(self) -> None:
         """rmse.png and motions.png, from the run folder alone."""
-        plot_rmse(json.loads((self.run_dir / "results.json").read_text()), self.run_dir / "rmse.png")
+        plot_rmse(read_json(self.run_dir / "results.json"), self.run_dir / "rmse.png")
         self.plot_motions(load_paths(self.run_dir / "test_motions.npz"), self.run_dir / "motions.png")
 
     def plot_motions(self, humans: list[np.ndarray], out: Path, count: int = 3) -> None:
@@ -619,7 +619,7 @@ def run_study(settings: HumanSettings, database: str | Path, out: str | Path, se
         one = dataclasses.replace(settings, seed=seed)
         run_dir = out / f"seed_{seed}"
         if resume and (run_dir / "results.json").is_file() and finished_run(run_dir, one.loop.iterations, dataclasses.asdict(one)):
-            summaries.append(json.loads((run_dir / "results.json").read_text()))
+            summaries.append(read_json(run_dir / "results.json"))
         else:
             summaries.append(HumanExperiment(one, database, run_dir, cache_dir).run(resume=resume, progress=progress,
                                                                                     ray_address=ray_address))

@@ -11,7 +11,6 @@ cost at every iteration and never trained on.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,6 +28,7 @@ from advplan.runs import (
     complete_iterations,
     finished_run,
     load_paths,
+    read_json,
     save_paths,
     write_json,
     write_text,
@@ -338,7 +338,7 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
             one = dataclasses.replace(settings, seed=seed, **dataclasses.asdict(placement))
             run_dir = out / name / f"seed_{seed}"
             if resume and (run_dir / "results.json").is_file() and finished_run(run_dir, one.loop.iterations, dataclasses.asdict(one)):
-                summary = json.loads((run_dir / "results.json").read_text())
+                summary = read_json(run_dir / "results.json")
             else:
                 summary = SphereExperiment(one, run_dir).run(resume=resume, progress=progress, ray_address=ray_address)
             runs.setdefault(name, []).append(summary)
