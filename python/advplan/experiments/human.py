@@ -62,6 +62,10 @@ class HumanSettings:
     test_subjects: tuple[str, ...] = ()
     #: Share of each subject's trials held out as unseen test motions (whole trials, seeded).
     test_fraction: float = 1 / 3
+    #: For choosing settings without looking at the test motions: the test trials are left out
+    #: altogether, and a seeded quarter of the training trials is held out in their place (the
+    #: run's "test" motions are then validation motions).
+    validation: bool = False
     max_test_motions: int = 600
     #: At most this many training queries (a seeded subset); None: all. Demonstrations are all training motions.
     max_training_queries: int | None = None
@@ -327,6 +331,9 @@ class HumanExperiment:
 
         t = time.perf_counter()
         train_index, test_index = split_trials(motions, s.test_fraction, s.seed, s.test_subjects)
+        if s.validation:
+            kept, held = split_trials(motions.select(train_index), VALIDATION_FRACTION, s.seed + 99)
+            train_index, test_index = train_index[kept], train_index[held]
         rng = np.random.default_rng(s.seed + 1)
         if len(test_index) > s.max_test_motions:
             test_index = np.sort(rng.choice(test_index, s.max_test_motions, replace=False))
@@ -450,6 +457,8 @@ class HumanExperiment:
 
 
 GOAL_MODES = ("hand", "configuration")
+#: The share of the training trials a validation run (HumanSettings.validation) evaluates on.
+VALIDATION_FRACTION = 0.25
 
 
 class Retargeted(NamedTuple):
