@@ -9,7 +9,7 @@ BUILD_DIR := build/dev
 PIP := $(PY) -m pip --disable-pip-version-check -q
 DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
                     cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
-                    nbformat nbclient ipykernel "ray>=2.9" atheris
+                    nbformat nbclient ipykernel "ray>=2.9" atheris "viser>=1.0,<2" "selenium>=4.10"
 
 MOCAP ?= ../shared/data/cmu-mocap
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
@@ -38,7 +38,9 @@ sphere-ablation: setup
 human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --out runs/human --resume
 
+# The viewer's test drives Debian's headless Chromium (tools/ensure-system-deps.sh browser).
 test: setup
+	@tools/ensure-system-deps.sh browser
 	$(PY) -m ruff check python tests benchmarks
 	cmake --build $(BUILD_DIR) --parallel
 	ctest --test-dir $(BUILD_DIR) --output-on-failure

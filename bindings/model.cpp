@@ -148,6 +148,20 @@ base_directory: folder for relative mesh paths (default: the URDF's folder).)doc
             return pairs;
           },
           "Link pairs the SRDF excludes from self-collision checking.")
+      .def_property_readonly(
+          "collision_geometry",
+          [](const RobotModel& robot) {
+            // A plain list, cast per element when called: Shape is bound in the collision module,
+            // after this one, so a typed signature would name a C++ type.
+            py::list elements;
+            for (const Link& link : robot.links()) {
+              for (const CollisionElement& e : link.collision) {
+                elements.append(py::make_tuple(link.name, py::cast(e.shape), pose_to_numpy(e.T_link_shape)));
+              }
+            }
+            return elements;
+          },
+          "Every collision element: (link name, Shape, T_link_shape (4, 4)), links in link_names order.")
       .def_property_readonly("group_chains", &RobotModel::group_chains,
                              "SRDF groups that form a chain: name → (base link, tip link).")
       .def("link_index", &RobotModel::link_index, py::arg("link"), "Position of a link in link_names.")

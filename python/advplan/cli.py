@@ -33,6 +33,11 @@ def main(argv: list[str] | None = None) -> int:
                             "configuration: the human's own final configuration")
     human.add_argument("--test-subjects", metavar="SS,SS", default=None,
                        help="subjects whose motions are test motions only, reported apart (e.g. 06,09)")
+    view = commands.add_parser("view", help="a run folder in the browser: the arm, the sphere, demonstrations, each iteration's plans")
+    view.add_argument("run", help="a run folder (advplan sphere/human --out), or a study folder (its first run)")
+    view.add_argument("--port", type=int, default=8080)
+    view.add_argument("--host", default="0.0.0.0", help="address to listen on (default: every interface)")
+    view.add_argument("--iteration", type=int, default=None, help="the iteration shown first (default: the naive one)")
     args = parser.parse_args(argv)
     if args.command in ("sphere", "human"):
         from advplan.adversarial import ClusterLost
@@ -48,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
         from advplan.demo import run
 
         run()
+    elif args.command == "view":
+        from advplan.view import main as view
+
+        view(args.run, args.port, args.host, args.iteration)
     elif args.command == "maze":
         _maze(args.out, args.iterations, args.seed)
     return 0
