@@ -15,7 +15,7 @@ MOCAP ?= ../shared/data/cmu-mocap
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
-.PHONY: demo sphere-study sphere-ablation human test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
+.PHONY: demo sphere-study sphere-ablation human notebooks test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
 # The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 2 min), into
 # runs/sphere (resumes an interrupted run; delete runs/sphere to start over). Each iteration
@@ -39,6 +39,10 @@ human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --out runs/human --resume
 
 # The viewer's test drives Debian's headless Chromium (tools/ensure-system-deps.sh browser).
+# Executes every notebook in place, so that each is committed with its outputs.
+notebooks: setup
+	$(PY) tools/execute-notebooks.py
+
 test: setup
 	@tools/ensure-system-deps.sh browser
 	$(PY) -m ruff check python tests benchmarks
