@@ -310,6 +310,8 @@ def screenshot(viewer: Viewer, out: str | Path | None = None, *, size: tuple[int
             except TimeoutException:
                 continue
             pixels = arm_pixels(png)
+            # viser's notice that WebGL runs in software (true here, and not what the picture is about).
+            driver.execute_script("document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())")
         console = driver.get_log("browser")
         if not png:
             raise TimeoutError(f"screenshot: the browser gave no picture within {timeout_s} s (every capture timed out)")

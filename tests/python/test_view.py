@@ -41,6 +41,7 @@ def test_the_viewer_draws_the_arm_in_headless_chromium_without_console_errors(sp
     errors = [entry["message"] for entry in shot.console if entry["level"] == "SEVERE"]
     assert not errors, errors
     assert any("Connected!" in entry["message"] for entry in shot.console), "the page never connected to the viewer's websocket"
+    assert any("WebGL support: true" in e["message"] and "contextCreationFailed: false" in e["message"] for e in shot.console)
     # Not blank: the grid, the sphere, the plans and the panel make many colours.
     import matplotlib.image
 
