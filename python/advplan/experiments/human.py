@@ -408,7 +408,7 @@ class HumanExperiment:
             "test_queries": len(test_queries), "demonstration_samples": len(loop.real),
             "goal_mode": s.goal, "test_subjects": sorted(unseen),
             "test_groups": {name: len(indices) for name, indices in groups.items()},
-            "baselines": baselines, "stages": stages,
+            "baselines": {**baselines, "naive": naive_figures(iterations[0])}, "stages": stages,
             "wall_time_s": time.perf_counter() - wall, "iterations": iterations,
         }
         write_json(self.run_dir / "results.json", summary)
@@ -467,6 +467,12 @@ class Retargeted(NamedTuple):
     queries: list[Query]
     kept: list[int]                #: the motion each query is made from
     human_goals: list[np.ndarray]  #: the human's own goal configuration per query (the oracle's goal)
+
+
+def naive_figures(record: dict[str, Any]) -> dict[str, Any]:
+    """The comparison figures of naive RRT* (iteration 0's record, test groups included): what
+    results.json lists as baselines["naive"] beside the straight lines."""
+    return {k: v for k, v in record.items() if k in COMPARISON_FIGURES or k in ("heldout_trials", "unseen_subjects")}
 
 
 def nearest_goal(query: Query) -> np.ndarray:
@@ -596,9 +602,11 @@ def table(summary: dict[str, Any]) -> str:
 # ---- several seeds ----
 
 #: What run_study aggregates per iteration and per baseline: mean and sd over the seeds.
-STUDY_FIGURES = ("rmse_elbow_m", "rmse_hand_m", "goal_elbow_error_m", "goal_hand_error_m", "swivel_error_deg",
-                 "swivel_rms_deg", "rmse_elbow_median_m", "swivel_error_deg_median", "d_heldout_auc", "val_auc",
-                 "test_solved", "plan_seconds", "train_seconds", "evaluate_seconds")
+#: What compares a method's motions with the human's (compare's figures, and two medians).
+COMPARISON_FIGURES = ("rmse_elbow_m", "rmse_hand_m", "goal_elbow_error_m", "goal_hand_error_m", "swivel_error_deg",
+                      "swivel_rms_deg", "rmse_elbow_median_m", "swivel_error_deg_median")
+STUDY_FIGURES = (*COMPARISON_FIGURES, "d_heldout_auc", "val_auc", "test_solved", "plan_seconds", "train_seconds",
+                 "evaluate_seconds")
 #: Counts that may differ between seeds (the split is seeded): reported as the list over the seeds.
 STUDY_COUNTS = ("training_motions", "test_motions", "training_queries", "test_queries", "demonstration_samples")
 
@@ -638,8 +646,9 @@ def run_study(settings: HumanSettings, database: str | Path, out: str | Path, se
              **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
              "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
              "kernels": D.kernel_report(), "wall_time_s": time.perf_counter() - wall,
-             "baselines": {name: _mean_and_sd_with_groups([s["baselines"][name] for s in summaries])
-                           for name in first["baselines"]},
+             "baselines": {name: _mean_and_sd_with_groups([s["baselines"].get(name) or naive_figures(s["iterations"][0])
+                                                           for s in summaries])
+                           for name in {**first["baselines"], "naive": None}},
              "iterations": [{"iteration": records[0]["iteration"], **_mean_and_sd_with_groups(list(records))}
                             for records in zip(*(s["iterations"] for s in summaries), strict=True)]}
     write_json(out / "results.json", study)
