@@ -640,12 +640,18 @@ def run_study(settings: HumanSettings, database: str | Path, out: str | Path, se
         else:
             summaries.append(HumanExperiment(one, database, run_dir, cache_dir).run(resume=resume, progress=progress,
                                                                                     ray_address=ray_address))
+    return write_study(settings, database, out, seeds, summaries, time.perf_counter() - wall)
+
+
+def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds: list[int], summaries: list[dict[str, Any]],
+                wall_time_s: float) -> dict[str, Any]:
+    """run_study's summary of its runs' results (one per seed): out/results.json, results.md, rmse.png."""
     first = summaries[0]
     study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
              "database": str(database), "motions": first["motions"], "trials": first["trials"],
              **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
              "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
-             "kernels": D.kernel_report(), "wall_time_s": time.perf_counter() - wall,
+             "kernels": D.kernel_report(), "wall_time_s": wall_time_s,
              "baselines": {name: _mean_and_sd_with_groups([s["baselines"].get(name) or naive_figures(s["iterations"][0])
                                                            for s in summaries])
                            for name in {**first["baselines"], "naive": None}},
