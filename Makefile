@@ -65,6 +65,7 @@ bench: setup
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/planners.py
 	$(PY) benchmarks/discriminator.py
+	$(PY) benchmarks/builds.py
 
 setup: system-deps $(VENV)/.installed
 
