@@ -120,7 +120,7 @@ class Viewer:
         self.server = viser.ViserServer(host=host, port=port, label=f"advplan: {run.folder}", verbose=False)
         self.server.scene.set_up_direction("+z")
         # In front of the arm, a little to its right and above, looking at the shoulder's workspace.
-        self.server.initial_camera.position = (1.1, -1.5, 1.1)
+        self.server.initial_camera.position = (0.95, -1.05, 0.75)
         self.server.initial_camera.look_at = (0.2, -0.2, 0.1)
         self.server.scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, -0.3))
         self._lock = threading.Lock()
@@ -306,12 +306,12 @@ def screenshot(viewer: Viewer, out: str | Path | None = None, *, size: tuple[int
             # renderer draws (chromedriver waits 10 s for it); then it is tried again.
             time.sleep(3)
             try:
+                # viser's notice that WebGL runs in software (true here, and not what the picture is about).
+                driver.execute_script("document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())")
                 png = driver.get_screenshot_as_png()
             except TimeoutException:
                 continue
             pixels = arm_pixels(png)
-            # viser's notice that WebGL runs in software (true here, and not what the picture is about).
-            driver.execute_script("document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())")
         console = driver.get_log("browser")
         if not png:
             raise TimeoutError(f"screenshot: the browser gave no picture within {timeout_s} s (every capture timed out)")
