@@ -244,3 +244,21 @@ def test_a_run_does_not_resume_with_other_experiment_settings(shared_data: Path,
     with pytest.raises(ValueError, match="started with other experiment"):
         X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run", cache_dir=tmp_path).run(resume=True,
                                                                                                         progress=False)
+
+
+def test_a_study_over_seeds_gives_mean_and_sd_and_each_seed_its_own_split(shared_data: Path, tmp_path: Path) -> None:
+    settings = X.HumanSettings.quick()
+    study = X.run_study(settings, shared_data / "cmu-mocap", tmp_path / "study", [0, 1], progress=False, cache_dir=tmp_path)
+    runs = [json.loads((tmp_path / "study" / f"seed_{s}" / "results.json").read_text()) for s in (0, 1)]
+    assert study["seeds"] == [0, 1] and (tmp_path / "study" / "rmse.png").is_file()
+    last = study["iterations"][-1]
+    values = [r["iterations"][-1]["rmse_elbow_m"] for r in runs]
+    assert last["rmse_elbow_m"] == pytest.approx(np.mean(values))
+    assert last["rmse_elbow_sd_m"] == pytest.approx(np.std(values, ddof=1)) and "d_heldout_auc" in last
+    assert set(study["baselines"]) >= {"straight_line", "naive", "oracle", "elbow_low", "nearest_demonstrations"}
+    assert study["baselines"]["naive"]["rmse_elbow_m"] == pytest.approx(study["iterations"][0]["rmse_elbow_m"])
+    assert runs[0]["test_queries"] != runs[1]["test_queries"] or runs[0]["iterations"] != runs[1]["iterations"]
+    # A finished study resumes without planning again, to the same summary.
+    again = X.run_study(settings, shared_data / "cmu-mocap", tmp_path / "study", [0, 1], resume=True, progress=False,
+                        cache_dir=tmp_path)
+    assert again["iterations"] == study["iterations"]
