@@ -56,7 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     elif args.command == "view":
         from advplan.view import main as view
 
-        view(args.run, args.port, args.host, args.iteration)
+        try:
+            view(args.run, args.port, args.host, args.iteration)
+        except (ImportError, OSError, ValueError) as error:  # no viser, no run there, the port taken
+            raise SystemExit(f"advplan view: {error}") from None
     elif args.command == "maze":
         _maze(args.out, args.iterations, args.seed)
     return 0

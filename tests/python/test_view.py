@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from advplan import view
+from advplan import cli, view
 from advplan.experiments import human as X
 from advplan.experiments import sphere as S
 
@@ -64,3 +64,5 @@ def test_run_views_load_both_experiments_and_refuse_what_is_not_a_run(sphere_run
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="no run here"):
         view.RunView.load(tmp_path / "empty")
+    with pytest.raises(SystemExit, match=r"advplan view: .*empty: no run here"):
+        cli.main(["view", str(tmp_path / "empty")])
