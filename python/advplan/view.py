@@ -209,6 +209,8 @@ class Viewer:
                 else:
                     scene.remove_by_name(name)
             text = f"iteration {iteration}, query {index}"
+            if iteration not in run.iterations:  # a human run plans its test motions at the evaluated iterations only
+                text += f" — no plans (shown: iterations {', '.join(map(str, sorted(run.iterations)))})"
             if run.sphere is not None and plans:
                 avoided = sum(self._avoids(p) for p in plans if len(p) >= 2)
                 text += f" — {avoided} of {len(plans)} plans avoid the sphere"
@@ -220,6 +222,8 @@ class Viewer:
                 if len(plan) >= 2:
                     elbow = self.arm.link_positions(_drawn(plan), ["elbow"])[:, 0]
                     scene.add_line_segments("/plans/elbow", _segments(elbow), colors=(120, 170, 230), thickness=0.003)
+                else:
+                    scene.remove_by_name("/plans/elbow")
                 text += " — human: black (wrist) and grey (elbow)"
             self.status.content = text
         self._pose()
