@@ -36,8 +36,8 @@ from advplan.runs import complete_iterations, load_paths, read_json
 #: The arm's colour (and the one the browser test looks for in its screenshot).
 ARM_RGB = (230, 126, 34)
 SPHERE_RGB = (200, 40, 40)
-#: Frames per second of the animation; joint-space steps the arm moves at and the hand's paths
-#: are drawn at (rad): coarser for the paths, since a run's plans make thousands of segments.
+#: Frames per second of the animation; joint-space steps the arm moves at and the paths are drawn
+#: at (rad): coarser for the paths, since a run's plans make thousands of segments.
 FPS = 30
 DRAW_STEP = 0.02
 TRACE_STEP = 0.05
@@ -80,26 +80,6 @@ class RunView:
         raise ValueError(f"{folder}: neither a sphere run (settings name no sphere) nor a human run (no test_motions.npz)")
 
 
-def _wxyz(rotation: np.ndarray) -> np.ndarray:
-    """A rotation matrix as a unit quaternion (w, x, y, z)."""
-    m = rotation
-    w = np.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
-    x = np.copysign(np.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
-    y = np.copysign(np.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
-    z = np.copysign(np.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
-    q = np.array([w, x, y, z])
-    return q / np.linalg.norm(q)
-
-
-def _drawn(path: np.ndarray, step: float = DRAW_STEP) -> np.ndarray:
-    """A joint-space path with every edge cut into pieces of at most `step`."""
-    parts = [path[:1]]
-    for a, b in pairwise(path):
-        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        parts.append(a + np.linspace(0, 1, pieces + 1)[1:, None] * (b - a))
-    return np.concatenate(parts)
-
-
 def _segments(points: np.ndarray) -> np.ndarray:
     """A polyline (n, 3) as line segments (n − 1, 2, 3)."""
     return np.stack([points[:-1], points[1:]], axis=1)
@@ -114,9 +94,14 @@ class Viewer:
             import viser
         except ImportError as error:
             raise ImportError("advplan.view needs viser: pip install 'advplan[view]'") from error
+        self._so3 = viser.transforms.SO3  # rotation matrices → quaternions (w, x, y, z)
         self.run = run
         self.port = port
         self.arm = robot or advplan.human_arm()
+        # Plans drawn densely, by the encoder's own edge drawing: for the arm's motion, and for the paths.
+        self._mover = advplan.MotionEncoder(self.arm, ["elbow", "hand"], 30, "none", DRAW_STEP)
+        self._tracer = advplan.MotionEncoder(self.arm, ["elbow", "hand"], 30, "none", TRACE_STEP)
+        self._motion = np.zeros((0, self.arm.dof))  # the chosen plan, drawn (set by redraw, played by _pose)
         self.server = viser.ViserServer(host=host, port=port, label=f"advplan: {run.folder}", verbose=False)
         self.server.scene.set_up_direction("+z")
         # In front of the arm, a little to its right and above, looking at the shoulder's workspace.
@@ -164,7 +149,7 @@ class Viewer:
         self._links = {name: scene.add_frame(f"/arm/{name}", show_axes=False) for name in self.arm.link_names}
         for k, (link, shape, pose) in enumerate(self.arm.collision_geometry):
             name = f"/arm/{link}/shape_{k}"
-            where = {"position": tuple(pose[:3, 3]), "wxyz": tuple(_wxyz(pose[:3, :3]))}
+            where = {"position": tuple(pose[:3, 3]), "wxyz": tuple(self._so3.from_matrix(pose[:3, :3]).wxyz)}
             size = shape.size
             if shape.type == "sphere":
                 scene.add_icosphere(name, radius=float(size[0]), color=ARM_RGB, **where)
@@ -180,7 +165,7 @@ class Viewer:
                 scene.add_mesh_simple(name, np.asarray(mesh.vertices), np.asarray(mesh.faces), color=ARM_RGB, **where)
 
     def _hand(self, path: np.ndarray) -> np.ndarray:
-        return self.arm.link_positions(_drawn(path, TRACE_STEP), ["hand"])[:, 0] if len(path) else np.zeros((0, 3))
+        return self._tracer.key_points(self._tracer.drawn(path))[:, 1] if len(path) else np.zeros((0, 3))
 
     def _avoids(self, path: np.ndarray) -> bool:
         return all(self._world.is_motion_valid(a, b, self.run.check_resolution) for a, b in pairwise(path))
@@ -220,27 +205,28 @@ class Viewer:
                 scene.add_line_segments("/human/wrist", _segments(human[:, 2]), colors=(0, 0, 0), thickness=0.005)
                 plan = self._plan()
                 if len(plan) >= 2:
-                    elbow = self.arm.link_positions(_drawn(plan), ["elbow"])[:, 0]
+                    elbow = self._tracer.key_points(self._tracer.drawn(plan))[:, 0]
                     scene.add_line_segments("/plans/elbow", _segments(elbow), colors=(120, 170, 230), thickness=0.003)
                 else:
                     scene.remove_by_name("/plans/elbow")
                 text += " — human: black (wrist) and grey (elbow)"
             self.status.content = text
+            plan = self._plan()
+            self._motion = self._mover.drawn(plan) if len(plan) else plan  # drawn once, played at every tick
         self._pose()
 
     def _pose(self) -> None:
-        """The arm at time t along the chosen plan (the start when there is none)."""
-        plan = self._plan()
-        if len(plan) == 0:
+        """The arm at time t along the chosen plan (left where it is when there is none)."""
+        motion = self._motion
+        if len(motion) == 0:
             return
-        drawn = _drawn(plan)
-        q = drawn[min(len(drawn) - 1, round(float(self.time.value) * (len(drawn) - 1)))]
+        q = motion[min(len(motion) - 1, round(float(self.time.value) * (len(motion) - 1)))]
         poses = self.arm.forward_kinematics(q)
         with self.server.atomic():
             for name, pose in zip(self.arm.link_names, poses):
                 frame = self._links[name]
                 frame.position = tuple(pose[:3, 3])
-                frame.wxyz = tuple(_wxyz(pose[:3, :3]))
+                frame.wxyz = tuple(self._so3.from_matrix(pose[:3, :3]).wxyz)
 
     def _play(self) -> None:
         """While 'play' is ticked, t runs from 0 to 1 in about two seconds, and again."""
