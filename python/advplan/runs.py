@@ -168,9 +168,10 @@ def sd_name(figure: str) -> str:
     return f"{figure}_sd"
 
 
-def mean_and_sd(records: list[dict[str, Any]], figures: tuple[str, ...]) -> dict[str, Any]:
+def mean_and_sd(records: list[dict[str, Any]], figures: tuple[str, ...], groups: tuple[str, ...] = ()) -> dict[str, Any]:
     """Of each figure the records hold: the mean, the sd (ddof 1; 0 for one record; sd_name) and the
-    values themselves (<figure>_runs)."""
+    values themselves (<figure>_runs); and the same of each group's figures (records may hold a
+    dict of figures under a group's name, e.g. the test motions of unseen subjects)."""
     row: dict[str, Any] = {}
     for figure in figures:
         values = [r[figure] for r in records if figure in r]
@@ -178,10 +179,14 @@ def mean_and_sd(records: list[dict[str, Any]], figures: tuple[str, ...]) -> dict
             row[figure] = float(np.mean(values))
             row[sd_name(figure)] = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
             row[f"{figure}_runs"] = [float(v) for v in values]
+    for group in groups:
+        present = [r[group] for r in records if r.get(group)]
+        if present:
+            row[group] = mean_and_sd(present, figures)
     return row
 
 
-def aggregate(runs: list[list[dict[str, Any]]], figures: tuple[str, ...]) -> list[dict[str, Any]]:
+def aggregate(runs: list[list[dict[str, Any]]], figures: tuple[str, ...], groups: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """Per iteration of several runs (seeds) with the same iterations: mean_and_sd of the figures."""
-    return [{"iteration": records[0]["iteration"], **mean_and_sd(list(records), figures)}
+    return [{"iteration": records[0]["iteration"], **mean_and_sd(list(records), figures, groups)}
             for records in zip(*runs, strict=True)]

@@ -30,6 +30,7 @@ from advplan import discriminator as D
 from advplan import human_motion as H
 from advplan.adversarial import AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
+    aggregate,
     complete_iterations,
     finished_run,
     load_paths,
@@ -472,7 +473,7 @@ class Retargeted(NamedTuple):
 def naive_figures(record: dict[str, Any]) -> dict[str, Any]:
     """The comparison figures of naive RRT* (iteration 0's record, test groups included): what
     results.json lists as baselines["naive"] beside the straight lines."""
-    return {k: v for k, v in record.items() if k in COMPARISON_FIGURES or k in ("heldout_trials", "unseen_subjects")}
+    return {k: v for k, v in record.items() if k in COMPARISON_FIGURES or k in TEST_GROUPS}
 
 
 def nearest_goal(query: Query) -> np.ndarray:
@@ -607,18 +608,10 @@ COMPARISON_FIGURES = ("rmse_elbow_m", "rmse_hand_m", "goal_elbow_error_m", "goal
                       "swivel_rms_deg", "rmse_elbow_median_m", "swivel_error_deg_median")
 STUDY_FIGURES = (*COMPARISON_FIGURES, "d_heldout_auc", "val_auc", "test_solved", "plan_seconds", "train_seconds",
                  "evaluate_seconds")
+#: The test groups beside all test motions (with test_subjects): their figures sit under these keys.
+TEST_GROUPS = ("heldout_trials", "unseen_subjects")
 #: Counts that may differ between seeds (the split is seeded): reported as the list over the seeds.
 STUDY_COUNTS = ("training_motions", "test_motions", "training_queries", "test_queries", "demonstration_samples")
-
-
-def _mean_and_sd_with_groups(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """mean_and_sd of the study's figures, and of each test group's (nested dicts) beside them."""
-    row = mean_and_sd(records, STUDY_FIGURES)
-    for group in ("heldout_trials", "unseen_subjects"):
-        present = [r[group] for r in records if r.get(group)]
-        if present:
-            row[group] = mean_and_sd(present, STUDY_FIGURES)
-    return row
 
 
 def run_study(settings: HumanSettings, database: str | Path, out: str | Path, seeds: list[int], *,
@@ -647,16 +640,16 @@ def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds:
                 wall_time_s: float) -> dict[str, Any]:
     """run_study's summary of its runs' results (one per seed): out/results.json, results.md, rmse.png."""
     first = summaries[0]
+    # Naive RRT* from each run's iteration 0 (runs written before baselines listed it have it there too).
+    per_seed = [{**s["baselines"], "naive": naive_figures(s["iterations"][0])} for s in summaries]
     study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
              "database": str(database), "motions": first["motions"], "trials": first["trials"],
              **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
              "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
              "kernels": D.kernel_report(), "wall_time_s": wall_time_s,
-             "baselines": {name: _mean_and_sd_with_groups([s["baselines"].get(name) or naive_figures(s["iterations"][0])
-                                                           for s in summaries])
-                           for name in {**first["baselines"], "naive": None}},
-             "iterations": [{"iteration": records[0]["iteration"], **_mean_and_sd_with_groups(list(records))}
-                            for records in zip(*(s["iterations"] for s in summaries), strict=True)]}
+             "baselines": {name: mean_and_sd([baselines[name] for baselines in per_seed], STUDY_FIGURES, TEST_GROUPS)
+                           for name in per_seed[0]},
+             "iterations": aggregate([s["iterations"] for s in summaries], STUDY_FIGURES, TEST_GROUPS)}
     write_json(out / "results.json", study)
     write_text(out / "results.md", table(study))
     plot_rmse(study, out / "rmse.png")
