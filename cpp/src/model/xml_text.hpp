@@ -1,5 +1,7 @@
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -85,8 +87,12 @@ inline void check_xml_depth(const std::string& text, const std::string& source, 
     } else if (text.compare(i, 2, "<?") == 0) {
       skip_past(i, "?>");
     } else if (text.compare(i, 2, "<!") == 0) {  // a declaration; an internal DTD subset ends in "]>"
-      const std::size_t bracket = text.find('[', i), close = text.find('>', i);
-      skip_past(i, bracket < close ? "]>" : ">");
+      // '[' is looked for only up to the declaration's first '>': a search to the end of the text
+      // for every declaration would make many declarations cost quadratic time.
+      const std::size_t close = std::min(text.find('>', i), n);
+      const bool subset = std::find(text.begin() + static_cast<std::ptrdiff_t>(i), text.begin() + static_cast<std::ptrdiff_t>(close), '[') !=
+                          text.begin() + static_cast<std::ptrdiff_t>(close);
+      skip_past(i, subset ? "]>" : ">");
     } else {
       const bool closing = i + 1 < n && text[i + 1] == '/';
       const int start_line = line;
