@@ -110,6 +110,7 @@ if(ADVPLAN_BUILD_PYTHON)
     bindings/module.cpp
     bindings/model.cpp
     bindings/collision.cpp
+    bindings/kinematics.cpp
     bindings/motion.cpp
     bindings/nn.cpp
     bindings/planning.cpp)

@@ -64,6 +64,7 @@ fuzz: setup
 bench: setup
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/planners.py
+	$(PY) benchmarks/neighbour_rules.py
 	$(PY) benchmarks/discriminator.py
 	$(PY) benchmarks/builds.py
 

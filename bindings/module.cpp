@@ -7,6 +7,7 @@ namespace py = pybind11;
 
 void bind_model(py::module_& m);
 void bind_collision(py::module_& m);
+void bind_kinematics(py::module_& m);
 void bind_planning(py::module_& m);
 void bind_motion(py::module_& m);
 void bind_nn(py::module_& m);
@@ -38,6 +39,8 @@ PYBIND11_MODULE(_core, m) {
   bind_motion(motion);
   auto nn = m.def_submodule("nn", "C++ inference of the exported discriminator.");
   bind_nn(nn);
-  auto planning = m.def_submodule("planning", "RRT* for path-dependent costs, costs, IK goal sets, the OMPL baseline.");
+  auto kinematics = m.def_submodule("kinematics", "Inverse kinematics and IK goal sets for redundant arms.");
+  bind_kinematics(kinematics);
+  auto planning = m.def_submodule("planning", "RRT* for path-dependent costs, costs, the OMPL baselines.");
   bind_planning(planning);
 }

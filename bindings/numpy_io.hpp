@@ -1,12 +1,15 @@
 #pragma once
-// numpy ↔ Eigen for the bindings: shape checks that name what was expected, no copies for
-// C-contiguous float64 input.
+// Python → C++ for the bindings: numpy ↔ Eigen with shape checks that name what was expected (no
+// copies for C-contiguous float64 input), joints by name or index, settings from keyword arguments.
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include "advplan/model/robot_model.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <sstream>
 #include <string>
 
@@ -73,6 +76,31 @@ inline py::array_t<double> pose_to_numpy(const Eigen::Isometry3d& T) {
   py::array_t<double> out({4, 4});
   Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(out.mutable_data()) = T.matrix();
   return out;
+}
+
+/// A chain joint given by name or index.
+inline int joint_index(const RobotModel& robot, const py::object& joint) {
+  if (py::isinstance<py::str>(joint)) {
+    const auto names = robot.joint_names();
+    const auto name = joint.cast<std::string>();
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) throw py::value_error("unknown chain joint '" + name + "'");
+    return static_cast<int>(it - names.begin());
+  }
+  return joint.cast<int>();
+}
+
+/// Settings structs are made with keyword arguments naming their fields.
+template <class Settings>
+Settings settings_from_kwargs(const py::kwargs& kwargs, const char* type_name) {
+  py::object settings = py::cast(Settings());
+  for (const auto& [key, value] : kwargs) {
+    if (!py::hasattr(settings, key)) {
+      throw py::type_error(std::string(type_name) + ": unknown setting '" + py::str(key).template cast<std::string>() + "'");
+    }
+    py::setattr(settings, key, value);
+  }
+  return settings.cast<Settings>();
 }
 
 }  // namespace advplan::bindings

@@ -2,7 +2,6 @@
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
-#include "advplan/kinematics/inverse_kinematics.hpp"
 #include "advplan/planning/discriminator_cost.hpp"
 #include "advplan/planning/ompl_baseline.hpp"
 #include "advplan/planning/rrt_star.hpp"
@@ -57,30 +56,6 @@ py::array_t<double> history_array(const std::vector<CostSample>& history) {
   return out;
 }
 
-int joint_index(const RobotModel& robot, const py::object& joint) {
-  if (py::isinstance<py::str>(joint)) {
-    const auto names = robot.joint_names();
-    const auto name = joint.cast<std::string>();
-    const auto it = std::find(names.begin(), names.end(), name);
-    if (it == names.end()) throw py::value_error("unknown chain joint '" + name + "'");
-    return static_cast<int>(it - names.begin());
-  }
-  return joint.cast<int>();
-}
-
-/// Settings structs are made with keyword arguments naming their fields.
-template <class Settings>
-Settings settings_from_kwargs(const py::kwargs& kwargs, const char* type_name) {
-  py::object settings = py::cast(Settings());
-  for (const auto& [key, value] : kwargs) {
-    if (!py::hasattr(settings, key)) {
-      throw py::type_error(std::string(type_name) + ": unknown setting '" + py::str(key).template cast<std::string>() + "'");
-    }
-    py::setattr(settings, key, value);
-  }
-  return settings.cast<Settings>();
-}
-
 Phi parse_phi(const std::string& phi) {
   if (phi != "neg_log" && phi != "one_minus") throw py::value_error("phi must be 'neg_log' or 'one_minus', got '" + phi + "'");
   return phi == "neg_log" ? Phi::NegLog : Phi::OneMinus;
@@ -92,6 +67,10 @@ void bind_planning(py::module_& m) {
   py::class_<Cost, std::shared_ptr<Cost>>(m, "Cost", "An objective over paths; a node's cost-to-come may depend on its whole path.")
       .def_property_readonly("name", &Cost::name)
       .def_property_readonly("is_additive", &Cost::is_additive, "True when the cost is a sum of edge costs.")
+      .def_property_readonly("length_lower_bound", &Cost::length_lower_bound,
+                             "c with cost(path) ≥ c · joint-space length for every path (0: none known); c > 0 enables "
+                             "informed sampling.")
+      .def_property_readonly("is_non_negative", &Cost::is_non_negative, "True when no path costs less than zero.")
       .def_property_readonly("feature_size", &Cost::feature_size)
       .def(
           "evaluate_path",
@@ -140,10 +119,30 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readwrite("max_time_s", &RrtStarSettings::max_time_s, "Wall-clock budget, seconds (inf: iterations only).")
       .def_readwrite("range", &RrtStarSettings::range, "Longest edge added in one step, joint-space norm.")
       .def_readwrite("goal_bias", &RrtStarSettings::goal_bias)
-      .def_readwrite("k_rrt", &RrtStarSettings::k_rrt, "k = min(max_neighbours, k_rrt · ln n); 0: 1.1 · e · (1 + 1/dof).")
-      .def_readwrite("max_neighbours", &RrtStarSettings::max_neighbours)
-      .def_readwrite("neighbour_radius", &RrtStarSettings::neighbour_radius,
-                     "Connection radius: neighbours are the k nearest within it; 0: `range` (OMPL's rule); inf: unbounded.")
+      .def_property(
+          "neighbour_rule", [](const RrtStarSettings& s) { return std::string(to_string(s.neighbour_rule)); },
+          [](RrtStarSettings& s, const std::string& name) {
+            for (auto rule : {NeighbourRule::KNearest, NeighbourRule::ShrinkingRadius, NeighbourRule::FixedRadius}) {
+              if (name == to_string(rule)) {
+                s.neighbour_rule = rule;
+                return;
+              }
+            }
+            throw py::value_error("neighbour_rule must be 'k_nearest', 'shrinking_radius' or 'fixed_radius', got '" + name + "'");
+          },
+          "Choose-parent and rewiring candidates: 'shrinking_radius' (default; within rewire_factor · γ · (ln n / n)^(1/d), "
+          "γ from the joint-limit box as OMPL computes it), 'k_nearest' (the ⌈k_rrt · ln n⌉ nearest, however far) or "
+          "'fixed_radius' (within neighbour_radius, at most ⌈k_rrt · ln n⌉).")
+      .def_readwrite("k_rrt", &RrtStarSettings::k_rrt,
+                     "k = ⌈k_rrt · ln n⌉ (k_nearest, fixed_radius); 0: rewire_factor · 2^(d+1) · e · (1 + 1/d), OMPL's.")
+      .def_readwrite("max_neighbours", &RrtStarSettings::max_neighbours, "A cap on the neighbours under any rule; 0: none.")
+      .def_readwrite("neighbour_radius", &RrtStarSettings::neighbour_radius, "fixed_radius's connection radius (joint-space norm).")
+      .def_readwrite("rewire_factor", &RrtStarSettings::rewire_factor,
+                     "The factor over the theorems' constants: shrinking_radius's γ and the automatic k_rrt.")
+      .def_readwrite("informed_sampling", &RrtStarSettings::informed_sampling,
+                     "Once a solution exists, sample only where a cheaper one can pass (costs with a length_lower_bound).")
+      .def_readwrite("shortcut_attempts", &RrtStarSettings::shortcut_attempts,
+                     "Random shortcuts of the best path tried after the search, kept where the objective goes down.")
       .def_readwrite("rewire", &RrtStarSettings::rewire)
       .def_readwrite("resolution", &RrtStarSettings::resolution, "Motion checking step, joint-space norm.")
       .def_readwrite("seed", &RrtStarSettings::seed)
@@ -154,7 +153,8 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
   py::enum_<PlanStatus>(m, "PlanStatus")
       .value("invalid_start", PlanStatus::InvalidStart)
       .value("invalid_goal", PlanStatus::InvalidGoal)
-      .value("timeout", PlanStatus::Timeout)
+      .value("time_limit", PlanStatus::TimeLimit)
+      .value("iteration_limit", PlanStatus::IterationLimit)
       .value("approximate", PlanStatus::Approximate)
       .value("exact", PlanStatus::Exact);
   py::class_<PlanStats>(m, "PlanStats")
@@ -165,6 +165,8 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("cost_evaluations", &PlanStats::cost_evaluations)
       .def_readonly("cost_batches", &PlanStats::cost_batches)
       .def_readonly("rewires", &PlanStats::rewires)
+      .def_readonly("informed_samples", &PlanStats::informed_samples, "Samples drawn from the informed set.")
+      .def_readonly("shortcuts", &PlanStats::shortcuts, "Shortcuts of the best path kept.")
       .def_readonly("stale_marked", &PlanStats::stale_marked,
                     "Descendants marked stale by rewires: what an eager scheme would recompute.")
       .def_readonly("cost_recomputations", &PlanStats::cost_recomputations,
@@ -175,14 +177,15 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readonly("time_collision_s", &PlanStats::time_collision_s)
       .def_readonly("time_cost_s", &PlanStats::time_cost_s, "Scoring prefixes (the network, for a DiscriminatorCost); additive edge costs are not timed.")
       .def_readonly("time_features_s", &PlanStats::time_features_s, "Per-node features (key-point forward kinematics).")
+      .def_readonly("time_shortcut_s", &PlanStats::time_shortcut_s, "The shortcutting post-step.")
       .def(py::pickle(  // results travel between processes (Ray workers)
           [](const PlanStats& s) {
             return py::make_tuple(s.iterations, s.nodes, s.states_checked, s.motion_checks, s.cost_evaluations, s.cost_batches,
                                   s.rewires, s.stale_marked, s.cost_recomputations, s.valid_goals, s.time_s, s.time_nearest_s,
-                                  s.time_collision_s, s.time_cost_s, s.time_features_s);
+                                  s.time_collision_s, s.time_cost_s, s.time_features_s, s.informed_samples, s.shortcuts, s.time_shortcut_s);
           },
           [](const py::tuple& t) {
-            if (t.size() != 15) throw py::value_error("PlanStats: bad pickled state");
+            if (t.size() != 18) throw py::value_error("PlanStats: bad pickled state");
             PlanStats s;
             s.iterations = t[0].cast<long long>();
             s.nodes = t[1].cast<long long>();
@@ -199,6 +202,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
             s.time_collision_s = t[12].cast<double>();
             s.time_cost_s = t[13].cast<double>();
             s.time_features_s = t[14].cast<double>();
+            s.informed_samples = t[15].cast<long long>();
+            s.shortcuts = t[16].cast<long long>();
+            s.time_shortcut_s = t[17].cast<double>();
             return s;
           }));
   py::class_<PlanResult>(m, "PlanResult")
@@ -218,7 +224,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
           [](const py::tuple& t) {
             if (t.size() != 6) throw py::value_error("PlanResult: bad pickled state");
             PlanResult r;
-            r.status = static_cast<PlanStatus>(t[0].cast<int>());
+            const int status = t[0].cast<int>();
+            if (status < 0 || status > static_cast<int>(PlanStatus::Exact)) throw py::value_error("PlanResult: bad pickled status");
+            r.status = static_cast<PlanStatus>(status);
             r.path = t[1].cast<RowMatrixXd>();
             r.cost = t[2].cast<double>();
             r.goal_index = t[3].cast<int>();
@@ -275,52 +283,22 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       "results depend neither on the thread count nor on how a list of queries is split into calls.");
   m.def("derive_seed", &derive_seed, py::arg("base_seed"), py::arg("index"));
   m.def(
-      "ompl_rrtstar",
-      [](const PlanningProblem& problem, const RrtStarSettings& settings) {
+      "ompl_plan",
+      [](const PlanningProblem& problem, const RrtStarSettings& settings, const std::string& planner) {
+        OmplPlanner which = OmplPlanner::RRTstar;
+        bool known = false;
+        for (auto p : {OmplPlanner::RRTstar, OmplPlanner::BITstar, OmplPlanner::RRTConnect}) {
+          if (planner == to_string(p)) {
+            which = p;
+            known = true;
+          }
+        }
+        if (!known) throw py::value_error("planner must be 'rrtstar', 'bitstar' or 'rrtconnect', got '" + planner + "'");
         py::gil_scoped_release release;
-        return solve_with_ompl_rrtstar(problem, settings);
+        return solve_with_ompl(problem, settings, which);
       },
-      py::arg("problem"), py::arg("settings"),
-      "The same problem solved by OMPL's RRTstar (path length only): the yardstick and the paper's naive planner.");
+      py::arg("problem"), py::arg("settings"), py::arg("planner") = "rrtstar",
+      "The same problem solved by an OMPL planner (path length only): 'rrtstar' (the yardstick and the paper's naive "
+      "planner), 'bitstar', or 'rrtconnect' (a first solution, then OMPL's path simplification for the rest of the budget).");
 
-  py::class_<IkSettings>(m, "IkSettings", "Settings of solve_ik; keyword arguments set fields.")
-      .def(py::init([](const py::kwargs& kwargs) { return settings_from_kwargs<IkSettings>(kwargs, "IkSettings"); }))
-      .def_readwrite("max_iterations", &IkSettings::max_iterations)
-      .def_readwrite("attempts", &IkSettings::attempts)
-      .def_readwrite("damping", &IkSettings::damping)
-      .def_readwrite("position_tolerance", &IkSettings::position_tolerance, "metres")
-      .def_readwrite("orientation_tolerance", &IkSettings::orientation_tolerance, "radians")
-      .def_readwrite("orientation", &IkSettings::orientation)
-      .def_readwrite("seed", &IkSettings::seed);
-  py::class_<IkResult>(m, "IkResult")
-      .def_readonly("success", &IkResult::success)
-      .def_property_readonly("q", [](const IkResult& r) { return r.q; })
-      .def_readonly("position_error", &IkResult::position_error)
-      .def_readonly("orientation_error", &IkResult::orientation_error)
-      .def_readonly("iterations", &IkResult::iterations);
-  m.def(
-      "solve_ik",
-      [](const RobotModel& robot, const std::string& link, const ArrayD& target, const ArrayD& guess,
-         const std::optional<IkSettings>& settings, const std::vector<py::object>& locked) {
-        std::vector<int> locked_indices;
-        for (const auto& joint : locked) locked_indices.push_back(joint_index(robot, joint));
-        return solve_ik(robot, robot.link_index(link), as_pose(target, "target"), as_vector(guess, "guess", robot.dof()),
-                        settings.value_or(IkSettings()), locked_indices);
-      },
-      py::arg("robot"), py::arg("link"), py::arg("target"), py::arg("guess"), py::arg("settings") = py::none(),
-      py::arg("locked") = std::vector<py::object>{},
-      "Damped least-squares IK of `link` to target (4, 4) T_model_target, within the joint limits; `locked` joints "
-      "(names or indices) keep their value from `guess`.");
-  m.def(
-      "sample_goal_set",
-      [](const CollisionWorld& world, const std::string& link, const ArrayD& target, const py::object& redundant_joint,
-         int samples, const std::optional<IkSettings>& settings) {
-        const RobotModel& robot = world.robot();
-        return sample_goal_set(world, robot.link_index(link), as_pose(target, "target"), joint_index(robot, redundant_joint),
-                               samples, settings.value_or(IkSettings()));
-      },
-      py::arg("world"), py::arg("link"), py::arg("target"), py::arg("redundant_joint"), py::arg("samples") = 20,
-      py::arg("settings") = py::none(),
-      "A goal set (K, dof) for a redundant arm: the redundant joint spread over its range, IK for the rest, only valid "
-      "solutions kept.");
 }

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from advplan._core import LIMITS, Error, FileNotFound, __version__
 from advplan._core.collision import Clearance, CollisionReport, CollisionWorld, Shape
+from advplan._core.kinematics import IkResult, IkSettings, sample_goal_set, solve_ik
 from advplan._core.model import RobotModel
 from advplan._core.motion import MotionEncoder
 from advplan._core.nn import DiscriminatorNetwork
@@ -14,8 +15,6 @@ from advplan._core.planning import (
     CartesianPathLength,
     Cost,
     DiscriminatorCost,
-    IkResult,
-    IkSettings,
     JointPathLength,
     PlanningProblem,
     PlanResult,
@@ -26,10 +25,8 @@ from advplan._core.planning import (
     RrtStarSettings,
     WeightedSumCost,
     derive_seed,
-    ompl_rrtstar,
+    ompl_plan,
     plan_many,
-    sample_goal_set,
-    solve_ik,
 )
 from advplan.robots import data_dir, human_arm, kuka_iiwa, panda
 
@@ -63,7 +60,7 @@ __all__ = [
     "derive_seed",
     "human_arm",
     "kuka_iiwa",
-    "ompl_rrtstar",
+    "ompl_plan",
     "panda",
     "plan_many",
     "sample_goal_set",

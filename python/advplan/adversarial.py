@@ -10,6 +10,7 @@ kill from its last complete iteration, and ends with the same results as an unin
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -38,6 +39,14 @@ class Query:
     start: np.ndarray
     goals: np.ndarray
 
+#: The planner's neighbour rule in the learning loop, as every committed experiment was measured with
+#: it: neighbours within 1.5 rad, so that choose-parent and rewiring pick among many prefixes (how D
+#: shapes the tree), at most ⌈1.1 · e · (1 + 1/7) · ln n⌉ and 64 of them, uniform sampling. The
+#: planner's own defaults (k-nearest, informed sampling) converge faster on path length, but the loop
+#: has not been re-measured with them.
+LOOP_NEIGHBOURS: dict[str, Any] = {"neighbour_rule": "fixed_radius", "neighbour_radius": 1.5,
+                                   "k_rrt": 1.1 * math.e * (1 + 1 / 7), "max_neighbours": 64, "informed_sampling": False}
+
 
 @dataclass
 class LoopSettings:
@@ -47,7 +56,7 @@ class LoopSettings:
     goal_tolerance: float = 0.01
     #: RrtStarSettings fields for every plan (the seed is derived per iteration and query).
     planner: dict[str, Any] = field(default_factory=lambda: {"max_iterations": 2000, "range": 0.5,
-                                                              "resolution": 0.02})
+                                                              "resolution": 0.02, **LOOP_NEIGHBOURS})
     training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(progress=False))
     #: The share of the fakes' weight kept on the naive (iteration 0) motions once later iterations
     #: add theirs; the rest is split equally between those iterations. None: every planner motion

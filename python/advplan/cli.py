@@ -178,7 +178,7 @@ def _maze(out: str, iterations: int, seed: int) -> None:
     problem = advplan.PlanningProblem(world, start, goal)
     settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, resolution=0.05, seed=seed)
     ours = advplan.RrtStar(settings).solve(problem)
-    ompl = advplan.ompl_rrtstar(problem, settings)
+    ompl = advplan.ompl_plan(problem, settings)
     paths = {f"advplan RRT* ({ours.stats.time_s * 1e3:.0f} ms)": ours.path,
              f"OMPL RRTstar ({ompl.stats.time_s * 1e3:.0f} ms)": ompl.path}
     written = plots.planar_scene(world, {k: v for k, v in paths.items() if len(v)}, out,

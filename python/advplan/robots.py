@@ -26,12 +26,18 @@ def human_arm() -> RobotModel:
     return RobotModel.from_urdf_file(str(urdf), base_link="torso", tip_link="hand")
 
 
-def panda(folder: str | Path) -> RobotModel:
+def panda(folder: str | Path, collision: str = "meshes") -> RobotModel:
     """The Franka Emika Panda arm (7 joints, SRDF group ``arm``) from a folder laid out like
-    example-robot-data's ``panda_description`` (``urdf/panda.urdf``, ``srdf/panda.srdf``, ``meshes/``)."""
+    example-robot-data's ``panda_description`` (``urdf/panda.urdf``, ``srdf/panda.srdf``, ``meshes/``).
+
+    collision: ``"meshes"`` (``panda.urdf``, the links' collision meshes) or ``"primitives"``
+    (``panda_collision.urdf``, spheres and cylinders: coarser, and far faster to check)."""
+    files = {"meshes": "panda.urdf", "primitives": "panda_collision.urdf"}
+    if collision not in files:
+        raise ValueError(f"panda: collision must be 'meshes' or 'primitives', got {collision!r}")
     folder = Path(folder)
     return RobotModel.from_urdf_file(
-        str(folder / "urdf" / "panda.urdf"),
+        str(folder / "urdf" / files[collision]),
         srdf=str(folder / "srdf" / "panda.srdf"),
         group="arm",
         package_map={"example-robot-data/robots/panda_description": str(folder)},

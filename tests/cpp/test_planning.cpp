@@ -134,3 +134,78 @@ TEST(RrtStar, AdditiveCostMatchesFreshEvaluationAndPlanManyIsThreadIndependent) 
     EXPECT_NEAR(one[i].cost, cost->evaluate_path(one[i].path, 2), 1e-9);
   }
 }
+
+#include "planning/informed_set.hpp"
+
+TEST(InformedSet, SamplesTheUnionOfEllipsoidsUniformlyWithinTheLimits) {
+  // Two goals in 3-D; the bound leaves two overlapping ellipsoids of different size. Samples must lie
+  // in the union and inside the limits, and a cell must get its share of the union's volume
+  // (estimated by rejection from the box).
+  const int dof = 3;
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(dof), lower = Eigen::VectorXd::Constant(dof, -3),
+                  upper = Eigen::VectorXd::Constant(dof, 3);
+  RowMatrixXd goals(2, dof);
+  goals << 2, 0, 0, 0, 1.5, 0;
+  const double bound = 3.0;
+  detail::InformedSet set(start, goals, lower, upper);
+  set.set_bound(bound);
+  std::mt19937_64 rng(5);
+  const auto uniform01 = [&] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  const auto in_union = [&](const Eigen::VectorXd& q) {
+    return q.norm() + std::min((q - goals.row(0).transpose()).norm(), (q - goals.row(1).transpose()).norm()) <= bound;
+  };
+  const auto cell = [](const Eigen::VectorXd& q) { return q[0] > 1.0; };  // a region both ellipsoids cover in part
+  Eigen::VectorXd q(dof);
+  int sampled = 0, sampled_in_cell = 0;
+  for (int i = 0; i < 40000; ++i) {
+    ASSERT_TRUE(set.sample(uniform01, q, 64));
+    ASSERT_TRUE(in_union(q)) << q.transpose();
+    ASSERT_TRUE((q.array() >= lower.array()).all() && (q.array() <= upper.array()).all());
+    ++sampled;
+    sampled_in_cell += cell(q);
+  }
+  int in = 0, in_cell = 0;
+  for (int i = 0; i < 400000; ++i) {
+    for (int d = 0; d < dof; ++d) q[d] = -3 + 6 * uniform01();
+    if (!in_union(q)) continue;
+    ++in;
+    in_cell += cell(q);
+  }
+  const double expected = static_cast<double>(in_cell) / in, got = static_cast<double>(sampled_in_cell) / sampled;
+  EXPECT_NEAR(got, expected, 0.01) << "share of the union's samples in the cell";
+  // A bound below every goal's distance leaves nothing to sample.
+  set.set_bound(1.0);
+  EXPECT_TRUE(set.empty());
+}
+
+TEST(RrtStar, InformedSamplingAndShortcutsKeepTheCostExact) {
+  for (const bool path_dependent : {false, true}) {
+    std::shared_ptr<const Cost> cost;
+    if (path_dependent) {
+      cost = std::make_shared<SquaredLength>();
+    } else {
+      cost = std::make_shared<JointPathLength>(2);
+    }
+    const PlanningProblem problem = disk_problem(cost);
+    RrtStarSettings settings;
+    settings.max_iterations = 1500;
+    settings.range = 1.0;
+    settings.resolution = 0.05;
+    settings.check_tree_every = 100;
+    const PlanResult plain = RrtStar(settings).solve(problem);
+    settings.shortcut_attempts = 200;
+    const PlanResult shortened = RrtStar(settings).solve(problem);
+    ASSERT_EQ(shortened.status, PlanStatus::Exact);
+    // Informed sampling needs a length bound: path length has one (1), (Σ‖Δs‖)² has none.
+    EXPECT_EQ(shortened.stats.informed_samples > 0, !path_dependent);
+    EXPECT_GT(shortened.stats.shortcuts, 0);
+    EXPECT_LT(shortened.cost, plain.cost);
+    EXPECT_NEAR(shortened.cost, cost->evaluate_path(shortened.path, 2), 1e-9 * shortened.cost);
+    EXPECT_EQ(shortened.cost_history.back().cost, shortened.cost);
+    EXPECT_EQ(shortened.path.row(0), problem.start.transpose());
+    EXPECT_LE((shortened.path.row(shortened.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
+    for (Eigen::Index i = 1; i < shortened.path.rows(); ++i) {
+      EXPECT_TRUE(problem.world->is_motion_valid(shortened.path.row(i - 1).transpose(), shortened.path.row(i).transpose(), 0.05));
+    }
+  }
+}

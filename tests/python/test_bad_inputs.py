@@ -73,7 +73,7 @@ def test_start_or_goal_outside_the_limits_and_unreachable_goals(arm, world) -> N
     planar.add_polygon(walled, "barrier", np.array([[4.6, -1.0], [5.4, -1.0], [5.4, 11.0], [4.6, 11.0]]))
     blocked = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=500, range=1.0)).solve(
         advplan.PlanningProblem(walled, start, goal))
-    assert blocked.status == advplan.PlanStatus.timeout and blocked.path.shape == (0, 2)
+    assert blocked.status == advplan.PlanStatus.iteration_limit and blocked.path.shape == (0, 2)
 
 
 def test_zero_and_negative_budgets_and_settings(world) -> None:
@@ -283,6 +283,6 @@ def test_a_continuous_joint_is_refused_by_both_planners(tmp_path: Path) -> None:
                           joint("spin", "base", "arm", '<axis xyz="0 0 1"/>', kind="continuous")))
     world = advplan.CollisionWorld(advplan.RobotModel.from_urdf_file(str(path)))
     problem = advplan.PlanningProblem(world, np.array([3.0]), np.array([[-3.0]]))
-    for plan in (advplan.RrtStar().solve, lambda p: advplan.ompl_rrtstar(p, advplan.RrtStarSettings())):
+    for plan in (advplan.RrtStar().solve, lambda p: advplan.ompl_plan(p, advplan.RrtStarSettings())):
         with pytest.raises(ValueError, match="joint 'spin' is continuous; the planners treat joints as intervals"):
             plan(problem)

@@ -11,6 +11,7 @@ import torch
 import advplan
 from advplan import discriminator as D
 from advplan import planar
+from advplan.adversarial import LOOP_NEIGHBOURS
 
 
 def reference_encoding(points: np.ndarray, samples: int) -> np.ndarray:
@@ -261,7 +262,7 @@ def test_planner_cost_draws_edges_like_the_encoder(tmp_path: Path, arm) -> None:
                                       cost=advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (1.0, term)]))
     # The planner checks its tree as it goes: every up-to-date node's cost equals a fresh evaluation
     # of its prefix (edges drawn, memo and all), under the wide rewiring the experiments use.
-    settings = advplan.RrtStarSettings(max_iterations=500, range=0.5, resolution=0.05, seed=3, neighbour_radius=1.5,
+    settings = advplan.RrtStarSettings(max_iterations=500, range=0.5, resolution=0.05, seed=3, **LOOP_NEIGHBOURS,
                                        check_tree_every=50)
     result = advplan.RrtStar(settings).solve(problem)
     assert result.status == advplan.PlanStatus.exact and result.stats.rewires > 0

@@ -66,11 +66,18 @@ def test_jacobian_matches_finite_differences(request: pytest.FixtureRequest, rob
             np.testing.assert_allclose(J[3:, j], angular, atol=1e-6)
 
 
-def test_panda_and_iiwa(panda: advplan.RobotModel, iiwa: advplan.RobotModel) -> None:
+def test_panda_and_iiwa(panda: advplan.RobotModel, iiwa: advplan.RobotModel, shared_data) -> None:
     assert (panda.dof, panda.base_link, panda.tip_link) == (7, "panda_link0", "panda_link7")
     assert panda.group_chains["arm"] == ("panda_link0", "panda_link7")
     assert ("panda_link0", "panda_link1") in panda.disabled_collision_pairs
     np.testing.assert_allclose(panda.link_positions(np.zeros(7), ["panda_link8"])[0], [0.088, 0, 0.926], atol=1e-9)
+    # The primitive description: the same kinematics, spheres and cylinders to collide with.
+    primitives = advplan.panda(shared_data / "robots" / "panda", "primitives")
+    q = np.random.default_rng(1).uniform(panda.lower_limits, panda.upper_limits, 7)
+    np.testing.assert_allclose(primitives.link_positions(q, ["panda_link8"]), panda.link_positions(q, ["panda_link8"]))
+    assert {shape.type for _, shape, _ in primitives.collision_geometry} <= {"sphere", "cylinder"}
+    with pytest.raises(ValueError, match="collision must be 'meshes' or 'primitives'"):
+        advplan.panda(shared_data / "robots" / "panda", "capsules")
     assert iiwa.dof == 7
     np.testing.assert_allclose(iiwa.link_positions(np.zeros(7), ["lbr_iiwa_link_7"])[0], [0, 0, 1.261], atol=1e-9)
 

@@ -59,7 +59,7 @@ encoder = advplan.MotionEncoder(arm, edge_step=0.15)
 network = advplan.DiscriminatorNetwork.load(sys.argv[1])
 cost = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (1.0, advplan.DiscriminatorCost(encoder, network))])
 problem = advplan.PlanningProblem(advplan.CollisionWorld(arm), np.zeros(7), np.array([0.6, 0.8, 0.2, 0.9, 0, 0, 0]), cost=cost)
-result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=300, seed=4, neighbour_radius=1.5)).solve(problem)
+result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=300, seed=4, neighbour_rule="fixed_radius", neighbour_radius=1.5)).solve(problem)
 assert result.status == advplan.PlanStatus.exact, result
 assert "torch" not in sys.modules
 try:

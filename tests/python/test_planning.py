@@ -61,19 +61,18 @@ def test_same_seed_same_result(maze) -> None:
     assert not np.array_equal(advplan.RrtStar(settings).solve(problem).path, a.path)
 
 
-@pytest.mark.parametrize("dof,iterations", [(2, 4000), (7, 30000)])
+@pytest.mark.parametrize("dof,iterations", [(2, 4000), (7, 5000)])
 def test_free_space_converges_to_the_straight_line(dof: int, iterations: int) -> None:
     world = advplan.CollisionWorld(box_robot(dof))
     start, goal = np.full(dof, -4.0), np.full(dof, 4.0)
     problem = advplan.PlanningProblem(world, start, goal)
-    # Neighbours limited to `range` (the default, OMPL's rule) converge slowly in 7-D; the plain
-    # k-nearest rule with more neighbours gets within 2 %.
-    settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, goal_bias=0.05, seed=1,
-                                       neighbour_radius=np.inf, k_rrt=10.0, max_neighbours=100, resolution=0.5)
+    # The default rule (a radius shrinking with n) with informed sampling gets within 3 % (2.2 % measured
+    # in 7-D, where the old rule, neighbours within `range` only, stayed 55 % above).
+    settings = advplan.RrtStarSettings(max_iterations=iterations, range=1.0, goal_bias=0.05, seed=1, resolution=0.5)
     result = advplan.RrtStar(settings).solve(problem)
     straight = np.linalg.norm(goal - start)
     assert result.status == advplan.PlanStatus.exact
-    assert result.cost / straight - 1 < 0.02, f"{result.cost:.4f} vs straight {straight:.4f}"
+    assert result.cost / straight - 1 < 0.03, f"{result.cost:.4f} vs straight {straight:.4f}"
 
 
 def test_path_dependent_cost_stays_exact(maze) -> None:
@@ -92,14 +91,19 @@ def test_path_dependent_cost_stays_exact(maze) -> None:
     assert np.all(np.diff(result.cost_history[:, 2]) <= 0)
 
 
+NEIGHBOUR_RULES = {"shrinking_radius": {}, "k_nearest": {"neighbour_rule": "k_nearest"},
+                   "fixed_radius": {"neighbour_rule": "fixed_radius", "neighbour_radius": 3.0}}
+
+
+@pytest.mark.parametrize("rule", NEIGHBOUR_RULES)
 @pytest.mark.parametrize("kind", ["additive", "path_dependent"])
-def test_the_tree_stays_consistent_while_it_rewires(maze, kind: str) -> None:
+def test_the_tree_stays_consistent_while_it_rewires(maze, kind: str, rule: str) -> None:
     """The planner checks its own tree every 25 iterations (links, no cycle, every up-to-date
     node's cost equal to a fresh evaluation of its prefix); it would raise on a violation."""
     world, start, goal = maze
     cost = advplan.JointPathLength(2) if kind == "additive" else advplan.PythonCost(squared_length, "squared_length")
-    settings = advplan.RrtStarSettings(max_iterations=600, range=1.0, resolution=0.05, seed=5, neighbour_radius=3.0,
-                                       check_tree_every=25)
+    settings = advplan.RrtStarSettings(max_iterations=600, range=1.0, resolution=0.05, seed=5, check_tree_every=25,
+                                       **NEIGHBOUR_RULES[rule])
     result = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal, cost=cost))
     assert result.status == advplan.PlanStatus.exact and result.stats.rewires > 50
     if kind == "path_dependent":
@@ -181,7 +185,7 @@ def test_bad_input_gives_status_or_clear_error(maze) -> None:
     with pytest.raises(TypeError, match="unknown setting 'max_iteration'"):
         advplan.RrtStarSettings(max_iteration=5)
     short = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=3, goal_bias=0.0, range=0.1))
-    assert short.solve(advplan.PlanningProblem(world, start, goal)).status == advplan.PlanStatus.timeout
+    assert short.solve(advplan.PlanningProblem(world, start, goal)).status == advplan.PlanStatus.iteration_limit
     approx = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=3, goal_bias=0.0, range=0.1,
                                                      approximate_solutions=True))
     assert approx.solve(advplan.PlanningProblem(world, start, goal)).status == advplan.PlanStatus.approximate
@@ -194,11 +198,11 @@ def test_ompl_baseline_solves_the_same_problem(maze) -> None:
     world, start, goal = maze
     problem = advplan.PlanningProblem(world, start, goal)
     settings = advplan.RrtStarSettings(max_iterations=2000, max_time_s=5.0, range=1.0, resolution=0.05)
-    result = advplan.ompl_rrtstar(problem, settings)
+    result = advplan.ompl_plan(problem, settings)
     check_path(world, problem, result, 0.05)
     assert result.cost == pytest.approx(advplan.JointPathLength(2).evaluate_path(result.path), rel=1e-9)
     with pytest.raises(ValueError, match="path length only"):
-        advplan.ompl_rrtstar(advplan.PlanningProblem(world, start, goal, cost=advplan.PythonCost(squared_length)),
+        advplan.ompl_plan(advplan.PlanningProblem(world, start, goal, cost=advplan.PythonCost(squared_length)),
                              settings)
 
 
@@ -237,3 +241,71 @@ def test_maze_command_draws_a_png(tmp_path) -> None:
     out = tmp_path / "maze.png"
     assert main(["maze", "--out", str(out), "--iterations", "800"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_neighbour_rule_settings_are_checked(maze) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    with pytest.raises(ValueError, match="neighbour_rule must be"):
+        advplan.RrtStarSettings(neighbour_rule="radius")
+    with pytest.raises(ValueError, match="neighbour_radius is used by neighbour_rule fixed_radius only"):
+        advplan.RrtStar(advplan.RrtStarSettings(neighbour_radius=1.0)).solve(problem)
+    with pytest.raises(ValueError, match="fixed_radius needs a positive neighbour_radius"):
+        advplan.RrtStar(advplan.RrtStarSettings(neighbour_rule="fixed_radius")).solve(problem)
+    with pytest.raises(ValueError, match="shortcut_attempts"):
+        advplan.RrtStar(advplan.RrtStarSettings(shortcut_attempts=-1)).solve(problem)
+
+
+def test_shortcuts_lower_the_cost_and_keep_it_exact(maze) -> None:
+    world, start, goal = maze
+    for cost in (advplan.JointPathLength(2), advplan.PythonCost(squared_length, "squared_length")):
+        problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+        settings = advplan.RrtStarSettings(max_iterations=1500, range=1.0, resolution=0.05, seed=2)
+        plain = advplan.RrtStar(settings).solve(problem)
+        settings.shortcut_attempts = 300
+        shortened = advplan.RrtStar(settings).solve(problem)
+        check_path(world, problem, shortened, 0.05)
+        assert shortened.stats.shortcuts > 0 and shortened.cost < plain.cost
+        assert shortened.cost == pytest.approx(cost.evaluate_path(shortened.path), rel=1e-12)
+        assert shortened.cost_history[-1, 2] == shortened.cost and shortened.stats.time_shortcut_s > 0
+
+
+def test_informed_sampling_needs_a_length_bound(maze) -> None:
+    world, start, goal = maze
+    length = advplan.JointPathLength(2)
+    assert length.length_lower_bound == 1.0 and length.is_non_negative
+    # A non-negative term keeps the sum's bound; a negative weight (or a Python cost, sign unknown) drops it.
+    assert advplan.WeightedSumCost([(2.0, length), (1.0, advplan.JointPathLength(2))]).length_lower_bound == 3.0
+    assert advplan.WeightedSumCost([(2.0, length), (-1.0, advplan.JointPathLength(2))]).length_lower_bound == 0.0
+    assert advplan.PythonCost(squared_length).length_lower_bound == 0.0
+    settings = advplan.RrtStarSettings(max_iterations=1500, range=1.0, resolution=0.05, seed=2)
+    informed = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal))
+    assert informed.stats.informed_samples > 0
+    python = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal,
+                                                                     cost=advplan.PythonCost(squared_length)))
+    assert python.stats.informed_samples == 0
+    settings.informed_sampling = False
+    assert advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal)).stats.informed_samples == 0
+
+
+def test_a_plan_says_which_budget_ran_out(maze) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    slow = {"range": 0.05, "goal_bias": 0.0}  # far too short a step to cross the maze in budget
+    by_iterations = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=200, **slow)).solve(problem)
+    assert by_iterations.status == advplan.PlanStatus.iteration_limit and by_iterations.stats.iterations == 200
+    by_time = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=10**9, max_time_s=0.02, **slow)).solve(problem)
+    assert by_time.status == advplan.PlanStatus.time_limit and by_time.stats.time_s >= 0.02
+
+
+@pytest.mark.parametrize("planner", ["rrtstar", "bitstar", "rrtconnect"])
+def test_ompl_planners_solve_the_same_problem(maze, planner: str) -> None:
+    world, start, goal = maze
+    problem = advplan.PlanningProblem(world, start, goal)
+    settings = advplan.RrtStarSettings(max_iterations=10**6, max_time_s=0.5, range=1.0, resolution=0.05)
+    result = advplan.ompl_plan(problem, settings, planner)
+    check_path(world, problem, result, 0.05)
+    assert result.cost == pytest.approx(advplan.JointPathLength(2).evaluate_path(result.path), rel=1e-9)
+    assert len(result.cost_history) >= 1 and result.cost_history[-1, 2] == pytest.approx(result.cost)
+    with pytest.raises(ValueError, match="planner must be"):
+        advplan.ompl_plan(problem, settings, "prm")

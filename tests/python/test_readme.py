@@ -43,12 +43,12 @@ def test_the_first_steps_say_what_the_comments_say(namespace: dict) -> None:
 
 def test_the_first_plans_solve(namespace: dict) -> None:
     result, baseline = namespace["result"], namespace["baseline"]
-    # 5.86 rad on the portable build (the README's figure); a NATIVE=ON build may round its way to another tree
-    assert result.status == advplan.PlanStatus.exact and 5.0 < result.cost < 7.0
+    # 3.45 rad on the portable build (the README's figure); a NATIVE=ON build may round its way to another tree
+    assert result.status == advplan.PlanStatus.exact and 3.0 < result.cost < 4.0
     np.testing.assert_array_equal(result.path[0], namespace["start"])
     # OMPL seeds its random numbers per process, not per call: it solves this query nearly always
     # (20 of 20 runs measured), so a rare timeout is not an advplan failure.
-    assert baseline.status in (advplan.PlanStatus.exact, advplan.PlanStatus.timeout)
+    assert baseline.status in (advplan.PlanStatus.exact, advplan.PlanStatus.iteration_limit)
     if baseline.status == advplan.PlanStatus.exact:
         np.testing.assert_array_equal(baseline.path[0], namespace["start"])
     assert not namespace["world"].is_motion_valid(namespace["start"], namespace["goal"], 0.01)  # a detour is needed

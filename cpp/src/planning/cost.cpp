@@ -1,5 +1,6 @@
 #include "advplan/planning/cost.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -115,6 +116,17 @@ void WeightedSumCost::evaluate(const PrefixBatch& batch, double* out) const {
     term.evaluate(view, term_out.data());
     for (int i = 0; i < batch.size(); ++i) out[i] += terms_[t].first * term_out[i];
   }
+}
+
+bool WeightedSumCost::is_non_negative() const {
+  return std::all_of(terms_.begin(), terms_.end(), [](const auto& t) { return t.first >= 0 && t.second->is_non_negative(); });
+}
+
+double WeightedSumCost::length_lower_bound() const {
+  if (!is_non_negative()) return 0.0;  // a negative term could undercut the others' bounds
+  double bound = 0.0;
+  for (const auto& [weight, term] : terms_) bound += weight * term->length_lower_bound();
+  return bound;
 }
 
 }  // namespace advplan

@@ -7,10 +7,15 @@
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/terminationconditions/IterationTerminationCondition.h>
 #include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
 #include <ompl/util/Console.h>
 
 #include <chrono>
+#include <climits>
+#include <functional>
 #include <stdexcept>
 
 namespace advplan {
@@ -18,7 +23,33 @@ namespace advplan {
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 
-PlanResult solve_with_ompl_rrtstar(const PlanningProblem& problem, const RrtStarSettings& settings) {
+const char* to_string(OmplPlanner planner) {
+  switch (planner) {
+    case OmplPlanner::RRTstar: return "rrtstar";
+    case OmplPlanner::BITstar: return "bitstar";
+    case OmplPlanner::RRTConnect: return "rrtconnect";
+  }
+  return "unknown";
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+RowMatrixXd to_matrix(const og::PathGeometric& path, int dof) {
+  RowMatrixXd out(static_cast<Eigen::Index>(path.getStateCount()), dof);
+  for (std::size_t i = 0; i < path.getStateCount(); ++i) {
+    const auto* values = path.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (int j = 0; j < dof; ++j) out(static_cast<Eigen::Index>(i), j) = values[j];
+  }
+  return out;
+}
+
+}  // namespace
+
+PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings& settings, OmplPlanner which) {
   check_planning_input(problem, settings);
   if (problem.cost && !dynamic_cast<const JointPathLength*>(problem.cost.get())) {
     throw std::invalid_argument("the OMPL baseline minimises joint-space path length only, not '" + problem.cost->name() + "'");
@@ -68,41 +99,66 @@ PlanResult solve_with_ompl_rrtstar(const PlanningProblem& problem, const RrtStar
 
   PlanResult result;
   const auto t0 = std::chrono::steady_clock::now();
-  auto planner = std::make_shared<og::RRTstar>(si);
+  ob::PlannerPtr planner;
+  std::function<long long()> iterations_so_far;
+  switch (which) {
+    case OmplPlanner::RRTstar: {
+      auto rrtstar = std::make_shared<og::RRTstar>(si);
+      rrtstar->setRange(settings.range);
+      rrtstar->setGoalBias(settings.goal_bias);
+      iterations_so_far = [rrtstar] { return static_cast<long long>(rrtstar->numIterations()); };
+      planner = rrtstar;
+      break;
+    }
+    case OmplPlanner::BITstar: {
+      auto bitstar = std::make_shared<og::BITstar>(si);
+      iterations_so_far = [bitstar] { return static_cast<long long>(bitstar->numIterations()); };
+      planner = bitstar;
+      break;
+    }
+    case OmplPlanner::RRTConnect: {
+      auto connect = std::make_shared<og::RRTConnect>(si);
+      connect->setRange(settings.range);
+      // RRTConnect does not count its iterations; its tree sizes stand in (set after solving).
+      iterations_so_far = [] { return 0LL; };
+      planner = connect;
+      break;
+    }
+  }
   pdef->setIntermediateSolutionCallback([&](const ob::Planner*, const std::vector<const ob::State*>&, const ob::Cost cost) {
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    result.cost_history.push_back({static_cast<long long>(planner->numIterations()), elapsed, cost.value()});
+    result.cost_history.push_back({iterations_so_far(), seconds_since(t0), cost.value()});
   });
-  planner->setRange(settings.range);
-  planner->setGoalBias(settings.goal_bias);
   planner->setProblemDefinition(pdef);
   planner->setup();
-  ob::IterationTerminationCondition iterations(static_cast<unsigned>(settings.max_iterations));
-  const ob::PlannerTerminationCondition ptc = ob::plannerOrTerminationCondition(
-      ob::timedPlannerTerminationCondition(std::isfinite(settings.max_time_s) ? settings.max_time_s : 1e9), iterations);
+  const double budget = std::isfinite(settings.max_time_s) ? settings.max_time_s : 1e9;
+  ob::IterationTerminationCondition iteration_limit(static_cast<unsigned>(std::min<long long>(settings.max_iterations, UINT_MAX)));
+  const ob::PlannerTerminationCondition ptc =
+      ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(budget), iteration_limit);
   const ob::PlannerStatus status = planner->solve(ptc);
-  result.stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  result.stats.iterations = planner->numIterations();
-  result.stats.states_checked = states_checked;
-  result.stats.time_collision_s = time_collision_s;
   ob::PlannerData data(si);
   planner->getPlannerData(data);
   result.stats.nodes = data.numVertices();
+  result.stats.iterations = which == OmplPlanner::RRTConnect ? result.stats.nodes : iterations_so_far();
 
   switch (ob::PlannerStatus::StatusType(status)) {
     case ob::PlannerStatus::INVALID_START: result.status = PlanStatus::InvalidStart; break;
     case ob::PlannerStatus::INVALID_GOAL: result.status = PlanStatus::InvalidGoal; break;
     case ob::PlannerStatus::EXACT_SOLUTION: result.status = PlanStatus::Exact; break;
     case ob::PlannerStatus::APPROXIMATE_SOLUTION: result.status = PlanStatus::Approximate; break;
-    default: result.status = PlanStatus::Timeout; break;
+    default:
+      result.status = result.stats.iterations >= settings.max_iterations ? PlanStatus::IterationLimit : PlanStatus::TimeLimit;
+      break;
   }
   if (result.status == PlanStatus::Exact || (result.status == PlanStatus::Approximate && settings.approximate_solutions)) {
-    const auto& path = *pdef->getSolutionPath()->as<og::PathGeometric>();
-    result.path.resize(static_cast<Eigen::Index>(path.getStateCount()), dof);
-    for (std::size_t i = 0; i < path.getStateCount(); ++i) {
-      const auto* values = path.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values;
-      for (int j = 0; j < dof; ++j) result.path(static_cast<Eigen::Index>(i), j) = values[j];
+    auto& path = *pdef->getSolutionPath()->as<og::PathGeometric>();
+    if (which == OmplPlanner::RRTConnect && result.status == PlanStatus::Exact) {
+      // RRTConnect reports no cost; its first solution, then OMPL's simplification in the time left.
+      result.cost_history.push_back({result.stats.iterations, seconds_since(t0), path.length()});
+      og::PathSimplifier simplifier(si, pdef->getGoal());
+      simplifier.simplify(path, ob::timedPlannerTerminationCondition(std::max(0.0, budget - seconds_since(t0))));
+      result.cost_history.push_back({result.stats.iterations, seconds_since(t0), path.length()});
     }
+    result.path = to_matrix(path, dof);
     result.cost = path.length();
     double best = std::numeric_limits<double>::infinity();
     for (Eigen::Index g = 0; g < problem.goals.rows(); ++g) {
@@ -113,8 +169,11 @@ PlanResult solve_with_ompl_rrtstar(const PlanningProblem& problem, const RrtStar
       }
     }
   } else if (result.status == PlanStatus::Approximate) {
-    result.status = PlanStatus::Timeout;
+    result.status = PlanStatus::TimeLimit;
   }
+  result.stats.time_s = seconds_since(t0);
+  result.stats.states_checked = states_checked;
+  result.stats.time_collision_s = time_collision_s;
   return result;
 }
 

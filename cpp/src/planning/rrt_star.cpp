@@ -1,15 +1,18 @@
 #include "advplan/planning/rrt_star.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <numbers>
 #include <numeric>
 #include <random>
 #include <stdexcept>
 #include <string>
 
+#include "planning/informed_set.hpp"
 #include "planning/nearest_neighbors.hpp"
 
 namespace advplan {
@@ -18,9 +21,19 @@ const char* to_string(PlanStatus status) {
   switch (status) {
     case PlanStatus::InvalidStart: return "invalid_start";
     case PlanStatus::InvalidGoal: return "invalid_goal";
-    case PlanStatus::Timeout: return "timeout";
+    case PlanStatus::TimeLimit: return "time_limit";
+    case PlanStatus::IterationLimit: return "iteration_limit";
     case PlanStatus::Approximate: return "approximate";
     case PlanStatus::Exact: return "exact";
+  }
+  return "unknown";
+}
+
+const char* to_string(NeighbourRule rule) {
+  switch (rule) {
+    case NeighbourRule::KNearest: return "k_nearest";
+    case NeighbourRule::ShrinkingRadius: return "shrinking_radius";
+    case NeighbourRule::FixedRadius: return "fixed_radius";
   }
   return "unknown";
 }
@@ -49,8 +62,14 @@ void validate(const RrtStarSettings& s) {
   if (!std::isfinite(s.range) || s.range <= 0) fail("range must be positive and finite, got " + std::to_string(s.range));
   if (!(s.goal_bias >= 0 && s.goal_bias <= 1)) fail("goal_bias must lie in [0, 1], got " + std::to_string(s.goal_bias));
   if (!std::isfinite(s.k_rrt) || s.k_rrt < 0) fail("k_rrt must be non-negative (0: automatic), got " + std::to_string(s.k_rrt));
-  if (s.max_neighbours < 1) fail("max_neighbours must be at least 1, got " + std::to_string(s.max_neighbours));
-  if (!(s.neighbour_radius >= 0)) fail("neighbour_radius must be non-negative (0: range, inf: unbounded)");
+  if (s.max_neighbours < 0) fail("max_neighbours must be ≥ 0 (0: no cap), got " + std::to_string(s.max_neighbours));
+  if (s.neighbour_rule == NeighbourRule::FixedRadius) {
+    if (!(s.neighbour_radius > 0)) fail("neighbour_rule fixed_radius needs a positive neighbour_radius, got " + std::to_string(s.neighbour_radius));
+  } else if (s.neighbour_radius != 0) {
+    fail("neighbour_radius is used by neighbour_rule fixed_radius only (the rule is " + std::string(to_string(s.neighbour_rule)) + ")");
+  }
+  if (!std::isfinite(s.rewire_factor) || s.rewire_factor <= 0) fail("rewire_factor must be positive and finite, got " + std::to_string(s.rewire_factor));
+  if (s.shortcut_attempts < 0) fail("shortcut_attempts must be ≥ 0, got " + std::to_string(s.shortcut_attempts));
   if (s.check_tree_every < 0) fail("check_tree_every must be ≥ 0 (0: never), got " + std::to_string(s.check_tree_every));
   if (!std::isfinite(s.resolution) || s.resolution <= 0) fail("resolution must be positive and finite, got " + std::to_string(s.resolution));
 }
@@ -108,17 +127,36 @@ class Solver {
         dof_(robot_.dof()),
         cost_(problem.cost ? problem.cost : std::make_shared<JointPathLength>(dof_)),
         additive_(cost_->is_additive()),
+        length_bound_(s_.informed_sampling ? cost_->length_lower_bound() : 0.0),
         tree_{dof_, cost_->feature_size(), {}, {}, {}, {}, {}, {}},
         nn_(tree_.states, dof_),
         batch_(dof_, cost_->feature_size()),
         ws_(world_.make_workspace()),
-        rng_(settings.seed) {
+        rng_(settings.seed),
+        q_rand_(dof_),
+        q_new_(dof_),
+        feature_new_(static_cast<std::size_t>(cost_->feature_size())) {
     result_.path.resize(0, dof_);
   }
 
   PlanResult run();
 
  private:
+  // The steps of the search, in the order run() takes them.
+  /// Checks the start and goals, plants the root; false when the start or every goal is invalid.
+  bool plant_root();
+  /// Samples, steers from the nearest node up to `range` and checks that motion: q_new_ and near_,
+  /// or false when the step is void or collides.
+  bool extend();
+  /// The cheapest neighbour whose motion to q_new_ is valid becomes its parent; returns the new node.
+  int choose_parent();
+  /// Neighbours that get cheaper through `node` are moved under it.
+  void rewire(int node);
+  /// The path to the node nearest a goal, when no solution was found (approximate_solutions).
+  void approximate();
+  /// Random shortcuts of the best path, kept where the objective goes down.
+  void shortcut();
+
   double uniform01() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
   void sample(Eigen::VectorXd& out);
   bool motion_valid(const Eigen::Ref<const Eigen::VectorXd>& from, const Eigen::Ref<const Eigen::VectorXd>& to) {
@@ -137,6 +175,8 @@ class Solver {
   void shift_subtree_cost(int node, double delta);
   /// Recomputes the stale costs among `nodes`, in one batch.
   void refresh_costs(const std::vector<int>& nodes);
+  /// Records `node` as reaching a goal if it lies within the tolerance of one.
+  void note_if_goal(int node);
   void update_best(double elapsed);
   /// result_.path ← the tree path root → node.
   void store_path(int node);
@@ -151,18 +191,30 @@ class Solver {
   const int dof_;
   std::shared_ptr<const Cost> cost_;
   const bool additive_;
+  const double length_bound_;  ///< informed sampling's c; 0: off
   Tree tree_;
   detail::NearestNeighbors nn_;
   PrefixBatch batch_;
   CollisionWorkspacePtr ws_;
   std::mt19937_64 rng_;
+  Clock::time_point start_time_;
   PlanResult result_;
   RowMatrixXd goals_;            ///< the valid goals
   std::vector<int> goal_rows_;   ///< their rows in the problem
   std::vector<int> goal_nodes_;  ///< nodes that reach a goal
   std::vector<int> goal_of_node_;
-  std::vector<int> scratch_path_;
+  std::unique_ptr<detail::InformedSet> informed_;
+  double informed_for_cost_ = std::numeric_limits<double>::infinity();  ///< the best cost informed_ was set for
+  // Per-iteration scratch, kept to reuse its memory.
+  Eigen::VectorXd q_rand_, q_new_;
+  std::vector<double> feature_new_;
+  std::size_t near_ = 0;
   std::vector<std::size_t> neighbours_;
+  std::vector<double> candidate_cost_, rewire_cost_;
+  std::vector<int> order_, rewire_nodes_, slots_;
+  std::vector<char> motion_known_;  ///< per neighbour: 0 unknown, 1 valid, 2 invalid
+  std::vector<long long> ancestor_stamp_;
+  std::vector<int> scratch_path_;
   std::vector<int> stack_;
   double best_cost_ = std::numeric_limits<double>::infinity();
 };
@@ -171,6 +223,17 @@ void Solver::sample(Eigen::VectorXd& out) {
   if (s_.goal_bias > 0 && uniform01() < s_.goal_bias) {
     out = goals_.row(static_cast<Eigen::Index>(rng_() % static_cast<std::uint64_t>(goals_.rows()))).transpose();
     return;
+  }
+  if (length_bound_ > 0 && std::isfinite(best_cost_)) {
+    if (best_cost_ < informed_for_cost_) {
+      // A path reaches within goal_tolerance of its goal, so it may be that much shorter.
+      informed_->set_bound(best_cost_ / length_bound_ + p_.goal_tolerance);
+      informed_for_cost_ = best_cost_;
+    }
+    if (!informed_->empty() && informed_->sample([this] { return uniform01(); }, out, 64)) {
+      ++result_.stats.informed_samples;
+      return;
+    }
   }
   for (int i = 0; i < dof_; ++i) {
     out[i] = robot_.lower_limits()[i] + uniform01() * (robot_.upper_limits()[i] - robot_.lower_limits()[i]);
@@ -274,6 +337,16 @@ void Solver::check_tree(long long iteration) {
   }
 }
 
+void Solver::note_if_goal(int node) {
+  for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
+    if ((goals_.row(g).transpose() - tree_.q(node)).norm() <= p_.goal_tolerance) {
+      goal_of_node_[node] = goal_rows_[static_cast<std::size_t>(g)];
+      goal_nodes_.push_back(node);
+      return;
+    }
+  }
+}
+
 void Solver::update_best(double elapsed) {
   if (goal_nodes_.empty()) return;
   if (!additive_) refresh_costs(goal_nodes_);
@@ -300,26 +373,38 @@ void Solver::store_path(int node) {
 
 void Solver::neighbours_of(const double* state) {
   ScopedTimer timer(result_.stats.time_nearest_s);
-  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : 1.1 * std::numbers::e * (1.0 + 1.0 / dof_);
-  const auto k = std::max<std::size_t>(1, static_cast<std::size_t>(std::min<double>(
-                                              s_.max_neighbours, std::ceil(k_rrt * std::log(tree_.size() + 1.0)))));
-  if (std::isinf(s_.neighbour_radius)) {
-    nn_.k_nearest(state, k, neighbours_);
-    return;
+  const double n = tree_.size();
+  const double d = dof_;
+  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : s_.rewire_factor * std::pow(2.0, d + 1) * std::numbers::e * (1 + 1 / d);
+  std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(k_rrt * std::log(n + 1.0))));
+  if (s_.max_neighbours > 0) k = std::min<std::size_t>(k, static_cast<std::size_t>(s_.max_neighbours));
+  switch (s_.neighbour_rule) {
+    case NeighbourRule::KNearest:
+      nn_.k_nearest(state, k, neighbours_);
+      return;
+    case NeighbourRule::ShrinkingRadius: {
+      const double box = (robot_.upper_limits() - robot_.lower_limits()).prod();
+      const double ball = std::pow(std::numbers::pi, d / 2) / std::tgamma(d / 2 + 1);
+      const double gamma = s_.rewire_factor * std::pow(2 * (1 + 1 / d) * box / ball, 1 / d);
+      nn_.within_radius(state, gamma * std::pow(std::log(n + 1.0) / (n + 1.0), 1 / d), neighbours_);
+      if (s_.max_neighbours > 0 && neighbours_.size() > static_cast<std::size_t>(s_.max_neighbours)) {
+        neighbours_.resize(static_cast<std::size_t>(s_.max_neighbours));
+      }
+      return;
+    }
+    case NeighbourRule::FixedRadius:
+      // One radius query, sorted, truncated to k: in sparse 7-D trees far cheaper than a k-nearest
+      // query that must reach k points.
+      nn_.within_radius(state, s_.neighbour_radius, neighbours_);
+      if (neighbours_.size() > k) neighbours_.resize(k);
+      return;
   }
-  // The k nearest within the connection radius (by default `range`, as in OMPL's k-nearest RRT*,
-  // which bounds motion checks): one radius query, sorted, truncated to k. In sparse 7-D trees
-  // that is far cheaper than a k-nearest query that must reach k points.
-  nn_.within_radius(state, s_.neighbour_radius > 0 ? s_.neighbour_radius : s_.range, neighbours_);
-  if (neighbours_.size() > k) neighbours_.resize(k);
 }
 
-PlanResult Solver::run() {
-  const auto start_time = Clock::now();
+bool Solver::plant_root() {
   if (!world_.is_valid(p_.start, *ws_)) {
     result_.status = PlanStatus::InvalidStart;
-    result_.stats.time_s = seconds_since(start_time);
-    return result_;
+    return false;
   }
   for (Eigen::Index g = 0; g < p_.goals.rows(); ++g) {
     if (world_.is_valid(p_.goals.row(g).transpose(), *ws_)) goal_rows_.push_back(static_cast<int>(g));
@@ -327,183 +412,245 @@ PlanResult Solver::run() {
   result_.stats.valid_goals = static_cast<int>(goal_rows_.size());
   if (goal_rows_.empty()) {
     result_.status = PlanStatus::InvalidGoal;
-    result_.stats.time_s = seconds_since(start_time);
-    return result_;
+    return false;
   }
   goals_.resize(static_cast<Eigen::Index>(goal_rows_.size()), dof_);
   for (std::size_t i = 0; i < goal_rows_.size(); ++i) goals_.row(static_cast<Eigen::Index>(i)) = p_.goals.row(goal_rows_[i]);
+  if (length_bound_ > 0) informed_ = std::make_unique<detail::InformedSet>(p_.start, goals_, robot_.lower_limits(), robot_.upper_limits());
 
-  const int feature_size = cost_->feature_size();
-  std::vector<double> feature_new(static_cast<std::size_t>(feature_size));
   {
     ScopedTimer timer(result_.stats.time_features_s);
-    cost_->compute_features(p_.start.data(), feature_new.data());
+    cost_->compute_features(p_.start.data(), feature_new_.data());
   }
   double root_cost = 0.0;
   if (!additive_) {
     batch_.clear();
-    batch_.push(p_.start.data(), feature_new.data());
+    batch_.push(p_.start.data(), feature_new_.data());
     batch_.end_prefix();
     std::vector<double> out;
     evaluate_batch(out);
     root_cost = out[0];
   }
-  tree_.add(p_.start.data(), feature_new.data(), -1, root_cost);
+  tree_.add(p_.start.data(), feature_new_.data(), -1, root_cost);
   goal_of_node_.push_back(-1);
   nn_.add(0);
-  for (Eigen::Index g = 0; g < goals_.rows(); ++g) {  // a start already in the goal set is a solution
-    if ((goals_.row(g).transpose() - p_.start).norm() <= p_.goal_tolerance) {
-      goal_of_node_[0] = goal_rows_[static_cast<std::size_t>(g)];
-      goal_nodes_.push_back(0);
-      update_best(0.0);
+  note_if_goal(0);  // a start already in the goal set is a solution
+  update_best(0.0);
+  return true;
+}
+
+bool Solver::extend() {
+  sample(q_rand_);
+  {
+    ScopedTimer timer(result_.stats.time_nearest_s);
+    near_ = nn_.nearest(q_rand_.data());
+  }
+  const auto q_near = tree_.q(static_cast<int>(near_));
+  const double distance = (q_rand_ - q_near).norm();
+  if (distance < 1e-12) return false;
+  if (distance > s_.range) {
+    q_new_ = q_near + (q_rand_ - q_near) * (s_.range / distance);
+  } else {
+    q_new_ = q_rand_;
+  }
+  if (!motion_valid(q_near, q_new_)) return false;
+  ScopedTimer timer(result_.stats.time_features_s);
+  cost_->compute_features(q_new_.data(), feature_new_.data());
+  return true;
+}
+
+int Solver::choose_parent() {
+  neighbours_of(q_new_.data());
+  if (std::find(neighbours_.begin(), neighbours_.end(), near_) == neighbours_.end()) neighbours_.push_back(near_);
+  const std::size_t k = neighbours_.size();
+  candidate_cost_.resize(k);
+  if (additive_) {
+    for (std::size_t i = 0; i < k; ++i) {
+      const int n = static_cast<int>(neighbours_[i]);
+      candidate_cost_[i] = tree_.cost[n] + edge(n, q_new_.data(), feature_new_.data());
+    }
+  } else {
+    batch_.clear();
+    for (std::size_t n : neighbours_) push_prefix(static_cast<int>(n), q_new_.data(), feature_new_.data());
+    evaluate_batch(candidate_cost_);
+  }
+  order_.resize(k);
+  std::iota(order_.begin(), order_.end(), 0);
+  std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) { return candidate_cost_[a] < candidate_cost_[b]; });
+  motion_known_.assign(k, 0);
+  int parent_slot = -1;
+  for (int slot : order_) {
+    const int n = static_cast<int>(neighbours_[slot]);
+    const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_);
+    motion_known_[slot] = valid ? 1 : 2;
+    if (valid) {
+      parent_slot = slot;
       break;
     }
   }
+  assert(parent_slot >= 0);  // the nearest node's motion was checked in extend()
+  const int parent = static_cast<int>(neighbours_[parent_slot]);
+  const int node = tree_.add(q_new_.data(), feature_new_.data(), parent, candidate_cost_[parent_slot]);
+  goal_of_node_.push_back(-1);
+  {
+    ScopedTimer timer(result_.stats.time_nearest_s);
+    nn_.add(static_cast<std::size_t>(node));
+  }
+  result_.stats.nodes = tree_.size();
+  note_if_goal(node);
+  return node;
+}
 
-  Eigen::VectorXd q_rand(dof_), q_new(dof_);
-  std::vector<double> candidate_cost, rewire_cost;
-  std::vector<int> order, rewire_nodes, slots;
-  std::vector<char> motion_known;   // per neighbour: 0 unknown, 1 valid, 2 invalid
-  std::vector<long long> ancestor_stamp;
-
+void Solver::rewire(int node) {
   auto& stats = result_.stats;
-  double elapsed = 0.0;
-  while (stats.iterations < s_.max_iterations && (elapsed = seconds_since(start_time)) < s_.max_time_s) {
-    ++stats.iterations;
-    sample(q_rand);
-    std::size_t near;
-    {
-      ScopedTimer timer(stats.time_nearest_s);
-      near = nn_.nearest(q_rand.data());
+  // The new node's ancestors are excluded: with path-dependent costs (increments may be negative)
+  // they could otherwise qualify and close a cycle.
+  ancestor_stamp_.resize(static_cast<std::size_t>(tree_.size()), -1);
+  for (int a = tree_.parent[node]; a >= 0; a = tree_.parent[a]) ancestor_stamp_[a] = stats.iterations;
+  rewire_nodes_.clear();
+  slots_.clear();
+  for (std::size_t slot = 0; slot < neighbours_.size(); ++slot) {
+    const int n = static_cast<int>(neighbours_[slot]);
+    if (ancestor_stamp_[n] == stats.iterations) continue;
+    rewire_nodes_.push_back(n);
+    slots_.push_back(static_cast<int>(slot));
+  }
+  rewire_cost_.resize(rewire_nodes_.size());
+  if (additive_) {
+    for (std::size_t i = 0; i < rewire_nodes_.size(); ++i) {
+      rewire_cost_[i] = tree_.cost[node] + edge(node, tree_.state(rewire_nodes_[i]), tree_.feature(rewire_nodes_[i]));
     }
-    const auto q_near = tree_.q(static_cast<int>(near));
-    const double distance = (q_rand - q_near).norm();
-    if (distance < 1e-12) continue;
-    q_new = distance > s_.range ? Eigen::VectorXd(q_near + (q_rand - q_near) * (s_.range / distance)) : q_rand;
-    if (!motion_valid(q_near, q_new)) continue;
-    {
-      ScopedTimer timer(stats.time_features_s);
-      cost_->compute_features(q_new.data(), feature_new.data());
-    }
-
-    // Choose the parent: the cheapest neighbour whose motion to q_new is valid.
-    neighbours_of(q_new.data());
-    if (std::find(neighbours_.begin(), neighbours_.end(), near) == neighbours_.end()) neighbours_.push_back(near);
-    const std::size_t k = neighbours_.size();
-    candidate_cost.resize(k);
+  } else if (!rewire_nodes_.empty()) {
+    refresh_costs(rewire_nodes_);
+    batch_.clear();
+    for (int n : rewire_nodes_) push_prefix(node, tree_.state(n), tree_.feature(n));
+    evaluate_batch(rewire_cost_);
+  }
+  for (std::size_t i = 0; i < rewire_nodes_.size(); ++i) {
+    const int n = rewire_nodes_[i];
+    // A neighbour rewired just before may own this one: compare with its cost as it is now.
+    // (Its cost through the new node stays right: the new node's own path does not change.)
+    if (tree_.cost_stale[n]) refresh_costs({n});
+    if (!(rewire_cost_[i] < tree_.cost[n] - 1e-12)) continue;
+    const int slot = slots_[i];
+    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n)) ? 1 : 2;
+    if (motion_known_[slot] != 1) continue;
+    const double delta = rewire_cost_[i] - tree_.cost[n];
+    tree_.reparent(n, node);
+    tree_.cost[n] = rewire_cost_[i];
+    tree_.cost_stale[n] = 0;
+    ++stats.rewires;
     if (additive_) {
-      for (std::size_t i = 0; i < k; ++i) {
-        const int n = static_cast<int>(neighbours_[i]);
-        candidate_cost[i] = tree_.cost[n] + edge(n, q_new.data(), feature_new.data());
-      }
+      shift_subtree_cost(n, delta);
     } else {
-      batch_.clear();
-      for (std::size_t n : neighbours_) push_prefix(static_cast<int>(n), q_new.data(), feature_new.data());
-      evaluate_batch(candidate_cost);
+      mark_subtree_stale(n);
     }
-    order.resize(k);
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return candidate_cost[a] < candidate_cost[b]; });
-    motion_known.assign(k, 0);
-    int parent_slot = -1;
-    for (int slot : order) {
-      const int n = static_cast<int>(neighbours_[slot]);
-      const bool valid = n == static_cast<int>(near) || motion_valid(tree_.q(n), q_new);
-      motion_known[slot] = valid ? 1 : 2;
-      if (valid) {
-        parent_slot = slot;
-        break;
-      }
-    }
-    assert(parent_slot >= 0);  // the nearest node's motion was checked above
-    const int parent = static_cast<int>(neighbours_[parent_slot]);
-    const int node = tree_.add(q_new.data(), feature_new.data(), parent, candidate_cost[parent_slot]);
-    goal_of_node_.push_back(-1);
-    {
-      ScopedTimer timer(stats.time_nearest_s);
-      nn_.add(static_cast<std::size_t>(node));
-    }
-    stats.nodes = tree_.size();
-    for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
-      if ((goals_.row(g).transpose() - q_new).norm() <= p_.goal_tolerance) {
-        goal_of_node_[node] = goal_rows_[static_cast<std::size_t>(g)];
-        goal_nodes_.push_back(node);
-        break;
-      }
-    }
+  }
+}
 
-    if (s_.rewire) {
-      // Rewire: neighbours that get cheaper through the new node. Its ancestors are excluded,
-      // since with path-dependent costs (increments may be negative) they could otherwise
-      // qualify and close a cycle.
-      ancestor_stamp.resize(static_cast<std::size_t>(tree_.size()), -1);
-      for (int a = parent; a >= 0; a = tree_.parent[a]) ancestor_stamp[a] = stats.iterations;
-      rewire_nodes.clear();
-      slots.clear();
-      for (std::size_t slot = 0; slot < k; ++slot) {
-        const int n = static_cast<int>(neighbours_[slot]);
-        if (ancestor_stamp[n] == stats.iterations) continue;
-        rewire_nodes.push_back(n);
-        slots.push_back(static_cast<int>(slot));
-      }
-      rewire_cost.resize(rewire_nodes.size());
-      if (additive_) {
-        for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
-          rewire_cost[i] = tree_.cost[node] + edge(node, tree_.state(rewire_nodes[i]), tree_.feature(rewire_nodes[i]));
-        }
-      } else if (!rewire_nodes.empty()) {
-        refresh_costs(rewire_nodes);
-        batch_.clear();
-        for (int n : rewire_nodes) push_prefix(node, tree_.state(n), tree_.feature(n));
-        evaluate_batch(rewire_cost);
-      }
-      for (std::size_t i = 0; i < rewire_nodes.size(); ++i) {
-        const int n = rewire_nodes[i];
-        // A neighbour rewired just before may own this one: compare with its cost as it is now.
-        // (Its cost through the new node stays right: the new node's own path does not change.)
-        if (tree_.cost_stale[n]) refresh_costs({n});
-        if (!(rewire_cost[i] < tree_.cost[n] - 1e-12)) continue;
-        const int slot = slots[i];
-        if (motion_known[slot] == 0) motion_known[slot] = motion_valid(q_new, tree_.q(n)) ? 1 : 2;
-        if (motion_known[slot] != 1) continue;
-        const double delta = rewire_cost[i] - tree_.cost[n];
-        tree_.reparent(n, node);
-        tree_.cost[n] = rewire_cost[i];
-        tree_.cost_stale[n] = 0;
-        ++stats.rewires;
-        if (additive_) {
-          shift_subtree_cost(n, delta);
-        } else {
-          mark_subtree_stale(n);
-        }
+void Solver::approximate() {
+  int best = 0;
+  double best_distance = std::numeric_limits<double>::infinity();
+  for (int n = 0; n < tree_.size(); ++n) {
+    for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
+      const double d = (goals_.row(g).transpose() - tree_.q(n)).norm();
+      if (d < best_distance) {
+        best_distance = d;
+        best = n;
+        result_.goal_index = goal_rows_[static_cast<std::size_t>(g)];
       }
     }
+  }
+  if (!additive_) refresh_costs({best});
+  store_path(best);
+  result_.cost = tree_.cost[best];
+  result_.status = PlanStatus::Approximate;
+}
+
+void Solver::shortcut() {
+  ScopedTimer timer(result_.stats.time_shortcut_s);
+  RowMatrixXd& path = result_.path;
+  std::vector<double> along;  // arc length at each state
+  for (int attempt = 0; attempt < s_.shortcut_attempts && path.rows() >= 3; ++attempt) {
+    const Eigen::Index n = path.rows();
+    along.assign(1, 0.0);
+    for (Eigen::Index i = 1; i < n; ++i) along.push_back(along.back() + (path.row(i) - path.row(i - 1)).norm());
+    double t1 = uniform01() * along.back(), t2 = uniform01() * along.back();
+    if (t1 > t2) std::swap(t1, t2);
+    // Edge i holds t1 and edge j holds t2 (edge i runs from state i to state i + 1).
+    const auto edge_of = [&](double t) {
+      const auto it = std::upper_bound(along.begin(), along.end(), t);
+      return std::clamp<Eigen::Index>(static_cast<Eigen::Index>(it - along.begin()) - 1, 0, n - 2);
+    };
+    const Eigen::Index i = edge_of(t1), j = edge_of(t2);
+    if (i == j) continue;  // one straight edge already
+    const auto point = [&](Eigen::Index e, double t) -> Eigen::VectorXd {
+      const double length = along[e + 1] - along[e];
+      const double f = length > 0 ? std::clamp((t - along[e]) / length, 0.0, 1.0) : 0.0;
+      return path.row(e).transpose() + f * (path.row(e + 1) - path.row(e)).transpose();
+    };
+    const Eigen::VectorXd a = point(i, t1), b = point(j, t2);
+    // The pieces of edges i and j that stay are checked again on their own, so that the result holds
+    // at the checking resolution however it is re-checked.
+    if (!world_.is_valid(a, *ws_) || !motion_valid(path.row(i).transpose(), a) || !motion_valid(a, b) ||
+        !motion_valid(b, path.row(j + 1).transpose())) {
+      continue;
+    }
+    // start … state i, a, b, state j + 1 … end (a or b dropped where it falls on a state).
+    RowMatrixXd candidate(n + 2, dof_);
+    Eigen::Index rows = 0;
+    for (Eigen::Index r = 0; r <= i; ++r) candidate.row(rows++) = path.row(r);
+    if ((a - path.row(i).transpose()).norm() > 1e-12) candidate.row(rows++) = a.transpose();
+    if ((b - path.row(j + 1).transpose()).norm() > 1e-12) candidate.row(rows++) = b.transpose();
+    for (Eigen::Index r = j + 1; r < n; ++r) candidate.row(rows++) = path.row(r);
+    candidate.conservativeResize(rows, dof_);
+    double cost;
+    {
+      ScopedTimer cost_timer(result_.stats.time_cost_s);
+      cost = cost_->evaluate_path(candidate, dof_);
+    }
+    ++result_.stats.cost_evaluations;
+    if (!(cost < result_.cost - 1e-12)) continue;
+    path = std::move(candidate);
+    result_.cost = cost;
+    ++result_.stats.shortcuts;
+  }
+}
+
+PlanResult Solver::run() {
+  start_time_ = Clock::now();
+  auto& stats = result_.stats;
+  if (!plant_root()) {
+    stats.time_s = seconds_since(start_time_);
+    return result_;
+  }
+  double elapsed = 0.0;
+  bool out_of_time = false;
+  while (stats.iterations < s_.max_iterations) {
+    elapsed = seconds_since(start_time_);
+    if (elapsed >= s_.max_time_s) {
+      out_of_time = true;
+      break;
+    }
+    ++stats.iterations;
+    if (!extend()) continue;
+    const int node = choose_parent();
+    if (s_.rewire) rewire(node);
     update_best(elapsed);
     if (s_.check_tree_every > 0 && stats.iterations % s_.check_tree_every == 0) check_tree(stats.iterations);
     if (s_.stop_at_first_solution && result_.status == PlanStatus::Exact) break;
   }
 
-  if (result_.status != PlanStatus::Exact && s_.approximate_solutions) {
-    // The node nearest to any goal, and its path.
-    int best = 0;
-    double best_distance = std::numeric_limits<double>::infinity();
-    for (int n = 0; n < tree_.size(); ++n) {
-      for (Eigen::Index g = 0; g < goals_.rows(); ++g) {
-        const double d = (goals_.row(g).transpose() - tree_.q(n)).norm();
-        if (d < best_distance) {
-          best_distance = d;
-          best = n;
-          result_.goal_index = goal_rows_[static_cast<std::size_t>(g)];
-        }
-      }
-    }
-    if (!additive_) refresh_costs({best});
-    store_path(best);
-    result_.cost = tree_.cost[best];
-    result_.status = PlanStatus::Approximate;
+  if (result_.status != PlanStatus::Exact) {
+    result_.status = out_of_time ? PlanStatus::TimeLimit : PlanStatus::IterationLimit;
+    if (s_.approximate_solutions) approximate();
+  } else if (s_.shortcut_attempts > 0) {
+    const double before = result_.cost;
+    shortcut();
+    if (result_.cost < before) result_.cost_history.push_back({stats.iterations, seconds_since(start_time_), result_.cost});
   }
   stats.nodes = tree_.size();
-  stats.time_s = seconds_since(start_time);
+  stats.time_s = seconds_since(start_time_);
   return result_;
 }
 

@@ -28,7 +28,7 @@ import numpy as np
 import advplan
 from advplan import discriminator as D
 from advplan import human_motion as H
-from advplan.adversarial import AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
     aggregate,
     complete_iterations,
@@ -98,14 +98,14 @@ class HumanSettings:
     #: RMSE doubles at iteration 1 (README, "Learning to be human").
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=1.0,
-        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "neighbour_radius": 1.5}))
+        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> HumanSettings:
         """One subject, a few queries, small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0,
-                            planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
+                            planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, progress=False))
         return cls(subjects=("06",), max_test_motions=6, max_training_queries=12, evaluate_iterations=(0, 1), loop=loop)
 

@@ -22,7 +22,7 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
-from advplan.adversarial import AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
     aggregate,
     complete_iterations,
@@ -72,14 +72,14 @@ class SphereSettings:
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
-        planner={"max_iterations": 1200, "range": 0.5, "resolution": 0.02, "neighbour_radius": 1.5}))
+        planner={"max_iterations": 1200, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5,
-                            planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, "neighbour_radius": 1.5},
+                            planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=4, goal_set_size=4, check_resolution=0.02,
                    loop=loop)

@@ -7,7 +7,7 @@
 
 #include "advplan/collision/collision_world.hpp"
 #include "advplan/model/robot_model.hpp"
-#include "advplan/planning/cost.hpp"
+#include "advplan/types.hpp"
 
 namespace advplan {
 

@@ -7,10 +7,9 @@
 #include <vector>
 
 #include "advplan/model/robot_model.hpp"
+#include "advplan/types.hpp"
 
 namespace advplan {
-
-using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 /// Candidate paths, each from the tree's root: their states and the per-state features a cost
 /// asked for (cached per tree node, so forward kinematics runs once per node).
@@ -80,6 +79,13 @@ class Cost {
 
   /// The cost of one whole path (N × dof): computes features, then evaluate.
   double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, int dof) const;
+
+  /// A c ≥ 0 with cost(path) ≥ c · (joint-space length of the path) for every path; 0 when no such
+  /// bound is known. With c > 0 the planner, once it has a solution, samples only where a cheaper
+  /// path can pass (informed sampling).
+  virtual double length_lower_bound() const { return 0.0; }
+  /// True when no path costs less than zero, so that a sum keeps its other terms' length bounds.
+  virtual bool is_non_negative() const { return false; }
 };
 
 /// Length of the path in joint space: Σ ‖s_{i+1} − s_i‖₂ (radians, metres for prismatic joints).
@@ -89,6 +95,8 @@ class JointPathLength final : public Cost {
   std::string name() const override { return "joint_path_length"; }
   bool is_additive() const override { return true; }
   double edge_cost(const double* a, const double*, const double* b, const double*) const override;
+  double length_lower_bound() const override { return 1.0; }
+  bool is_non_negative() const override { return true; }
 
  private:
   int dof_;
@@ -103,13 +111,15 @@ class CartesianPathLength final : public Cost {
   void compute_features(const double* state, double* out) const override;
   bool is_additive() const override { return true; }
   double edge_cost(const double*, const double* feature_a, const double*, const double* feature_b) const override;
+  bool is_non_negative() const override { return true; }
 
  private:
   std::shared_ptr<const RobotModel> robot_;
   std::vector<int> links_;
 };
 
-/// Σ weight_i · term_i. Additive when every term is.
+/// Σ weight_i · term_i. Additive when every term is; with non-negative weights and terms, its
+/// length bound is Σ weight_i · (term_i's bound).
 class WeightedSumCost final : public Cost {
  public:
   explicit WeightedSumCost(std::vector<std::pair<double, std::shared_ptr<const Cost>>> terms);
@@ -119,6 +129,8 @@ class WeightedSumCost final : public Cost {
   bool is_additive() const override { return additive_; }
   double edge_cost(const double* a, const double* feature_a, const double* b, const double* feature_b) const override;
   void evaluate(const PrefixBatch& batch, double* out) const override;
+  double length_lower_bound() const override;
+  bool is_non_negative() const override;
   const std::vector<std::pair<double, std::shared_ptr<const Cost>>>& terms() const { return terms_; }
 
  private:

@@ -31,6 +31,7 @@ class DiscriminatorCost final : public Cost {
   int feature_size() const override { return 3 * encoder_->num_key_points(); }
   void compute_features(const double* state, double* out) const override { encoder_->key_points_of(state, out); }
   void evaluate(const PrefixBatch& batch, double* out) const override;
+  bool is_non_negative() const override { return true; }  ///< −log D ≥ 0 and 1 − D ≥ 0
 
   Phi phi() const { return phi_; }
   std::size_t networks() const { return networks_.size(); }

@@ -20,16 +20,39 @@ struct PlanningProblem {
   std::shared_ptr<const Cost> cost;  ///< null: joint-space path length
 };
 
+/// Which tree nodes are the candidates of choose-parent and rewiring.
+enum class NeighbourRule {
+  /// The k = ⌈k_rrt · ln n⌉ nearest nodes, however far (no radius bound).
+  KNearest,
+  /// The nodes within r = rewire_factor · γ · (ln n / n)^(1/d), γ = (2 (1 + 1/d) · μ / ζ_d)^(1/d) with μ
+  /// the volume of the joint-limit box and ζ_d the unit d-ball's: the constant of Karaman and
+  /// Frazzoli's RRT* theorem, as OMPL's RRTstar computes it for its radius rule.
+  ShrinkingRadius,
+  /// The nodes within neighbour_radius, nearest first, at most ⌈k_rrt · ln n⌉.
+  FixedRadius,
+};
+const char* to_string(NeighbourRule rule);
+
 struct RrtStarSettings {
   long long max_iterations = 10000;
   double max_time_s = std::numeric_limits<double>::infinity();  ///< wall-clock budget
   double range = 0.5;              ///< longest edge added in one step (joint-space norm)
   double goal_bias = 0.05;         ///< probability of sampling a goal configuration
-  /// Neighbours (choose-parent and rewire candidates): the k = min(max_neighbours, k_rrt · ln n)
-  /// nearest nodes within the connection radius.
-  double k_rrt = 0.0;              ///< 0: 1.1 · e · (1 + 1/dof)
-  int max_neighbours = 64;
-  double neighbour_radius = 0.0;   ///< connection radius; 0: `range`; inf: unbounded (plain k-nearest)
+  NeighbourRule neighbour_rule = NeighbourRule::ShrinkingRadius;
+  /// k = ⌈k_rrt · ln n⌉ (k_nearest, fixed_radius); 0: rewire_factor · 2^(d+1) · e · (1 + 1/d), the
+  /// constant OMPL's k-nearest RRTstar uses (≈ 875 in 7-D: thorough and slow).
+  double k_rrt = 0.0;
+  int max_neighbours = 0;          ///< at most this many neighbours under any rule; 0: no cap
+  double neighbour_radius = 0.0;   ///< fixed_radius only: the connection radius
+  double rewire_factor = 1.1;      ///< the factor over the theorems' constants (shrinking_radius's γ, the automatic k_rrt)
+  /// Once a solution exists, sample only where a cheaper one can pass: {q : ‖q − start‖ + min_g ‖q − g‖
+  /// ≤ best / c + goal_tolerance}, c the cost's length_lower_bound() (a union of ellipsoids, one per
+  /// goal). Without a bound (c = 0) the sampling stays uniform.
+  bool informed_sampling = true;
+  /// After the search, try this many random shortcuts of the best path (a straight motion between two
+  /// points along it), each kept only if it is valid and the whole objective goes down. Outside
+  /// max_time_s; its time is in stats.time_shortcut_s.
+  int shortcut_attempts = 0;
   bool rewire = true;
   double resolution = 0.01;        ///< motion checking step (joint-space norm)
   std::uint64_t seed = 1;
@@ -40,7 +63,9 @@ struct RrtStarSettings {
   int check_tree_every = 0;
 };
 
-enum class PlanStatus { InvalidStart, InvalidGoal, Timeout, Approximate, Exact };
+/// How a plan ended. Exact and Approximate carry a path; TimeLimit and IterationLimit say which
+/// budget ran out before any solution was found.
+enum class PlanStatus { InvalidStart, InvalidGoal, TimeLimit, IterationLimit, Approximate, Exact };
 const char* to_string(PlanStatus status);
 
 /// Throws std::invalid_argument naming what is wrong with the settings or the problem (null world,
@@ -56,6 +81,8 @@ struct PlanStats {
   long long cost_evaluations = 0;   ///< prefixes scored plus edge costs computed
   long long cost_batches = 0;       ///< calls of Cost::evaluate
   long long rewires = 0;
+  long long informed_samples = 0;     ///< samples drawn from the informed set
+  long long shortcuts = 0;            ///< shortcuts kept
   long long stale_marked = 0;         ///< descendants marked stale by rewires (an eager scheme's recomputations)
   long long cost_recomputations = 0;  ///< stale node costs actually recomputed (lazily, when next compared)
   int valid_goals = 0;
@@ -64,6 +91,7 @@ struct PlanStats {
   double time_collision_s = 0;
   double time_cost_s = 0;      ///< scoring prefixes (Cost::evaluate); additive edge costs are not timed
   double time_features_s = 0;  ///< per-node features (Cost::compute_features, e.g. key-point FK)
+  double time_shortcut_s = 0;  ///< the shortcutting post-step
 };
 
 /// The best cost when it improved.
@@ -74,7 +102,7 @@ struct CostSample {
 };
 
 struct PlanResult {
-  PlanStatus status = PlanStatus::Timeout;
+  PlanStatus status = PlanStatus::IterationLimit;
   RowMatrixXd path;  ///< N × dof, start first; empty without a solution
   double cost = std::numeric_limits<double>::infinity();
   int goal_index = -1;  ///< the goal configuration reached (row of PlanningProblem::goals)
