@@ -3,9 +3,10 @@
 1. Evaluations per second of the same exported network, C++ (advplan.DiscriminatorNetwork, called
    from Python) and PyTorch (torch.no_grad, one thread), at batch 1, 16, 64 and 256, in one run.
 2. RRT* on the human arm with a sphere in front, cost = path length + φ(D(r(prefix))), 2,000
-   iterations per plan on one core: median plan time and its split between the network (encoding
-   and forward passes), key-point forward kinematics, collision checking (with its own FK),
-   nearest neighbours and the rest (tree bookkeeping, assembling prefixes).
+   iterations per plan on one core, with the planner's defaults and with the learning loop's
+   neighbour rule (LOOP_NEIGHBOURS, the sphere experiment's): median plan time and its split between
+   the network (encoding and forward passes), key-point forward kinematics, collision checking (with
+   its own FK), nearest neighbours and the rest (tree bookkeeping, assembling prefixes).
 
     python benchmarks/discriminator.py [--plans N]
 """
@@ -23,6 +24,7 @@ import torch
 import advplan
 from _results import write
 from advplan import discriminator as D
+from advplan.adversarial import LOOP_NEIGHBOURS
 
 BATCHES = (1, 16, 64, 256)
 
@@ -97,33 +99,36 @@ def main() -> None:
         a, b = rng.uniform(arm.lower_limits, arm.upper_limits, (2, arm.dof))
         if world.is_valid(a) and world.is_valid(b) and not world.is_motion_valid(a, b, 0.02):
             problems.append(advplan.PlanningProblem(world, a, b, cost=cost))
-    settings = advplan.RrtStarSettings(max_iterations=args.iterations, range=0.5, resolution=0.02)
-    parts = {"network": [], "key_point_fk": [], "collision": [], "nearest": [], "rest": []}
-    times = []
-    for i, problem in enumerate(problems):
-        settings.seed = i + 1
-        r = advplan.RrtStar(settings).solve(problem)
-        s = r.stats
-        split = {"network": s.time_cost_s, "key_point_fk": s.time_features_s, "collision": s.time_collision_s,
-                 "nearest": s.time_nearest_s}
-        split["rest"] = s.time_s - sum(split.values())
-        for k, v in split.items():
-            parts[k].append(v)
-        times.append(s.time_s)
-        rows.append({"part": "plan", "query": i, "status": str(r.status).split(".")[-1], "time_s": s.time_s,
-                     "iterations": s.iterations, "nodes": s.nodes, "cost_batches": s.cost_batches,
-                     "prefixes_scored": s.cost_evaluations, **{f"time_{k}_s": v for k, v in split.items()}})
-        print(f"plan {i}: {r.status.name:8s} {s.time_s:.3f} s, {s.iterations} iterations, "
-              f"{s.cost_evaluations / max(1, s.cost_batches):.1f} prefixes per batch, "
-              + ", ".join(f"{k} {v / s.time_s:.0%}" for k, v in split.items()))
-    median_time = float(np.median(times))
-    summary["plan_time_median_s"] = round(median_time, 4)
+    # The planner's defaults, and the neighbour rule of the learning loop (the sphere experiment's).
+    for planner, fields in (("defaults", {}), ("loop", LOOP_NEIGHBOURS)):
+        settings = advplan.RrtStarSettings(max_iterations=args.iterations, range=0.5, resolution=0.02, **fields)
+        suffix = "" if planner == "defaults" else f"_{planner}"
+        parts = {"network": [], "key_point_fk": [], "collision": [], "nearest": [], "rest": []}
+        times = []
+        for i, problem in enumerate(problems):
+            settings.seed = i + 1
+            r = advplan.RrtStar(settings).solve(problem)
+            s = r.stats
+            split = {"network": s.time_cost_s, "key_point_fk": s.time_features_s, "collision": s.time_collision_s,
+                     "nearest": s.time_nearest_s}
+            split["rest"] = s.time_s - sum(split.values())
+            for k, v in split.items():
+                parts[k].append(v)
+            times.append(s.time_s)
+            rows.append({"part": "plan", "planner": planner, "query": i, "status": str(r.status).split(".")[-1],
+                         "time_s": s.time_s, "iterations": s.iterations, "nodes": s.nodes, "cost_batches": s.cost_batches,
+                         "prefixes_scored": s.cost_evaluations, **{f"time_{k}_s": v for k, v in split.items()}})
+            print(f"plan ({planner}) {i}: {r.status.name:8s} {s.time_s:.3f} s, {s.iterations} iterations, "
+                  f"{s.cost_evaluations / max(1, s.cost_batches):.1f} prefixes per batch, "
+                  + ", ".join(f"{k} {v / s.time_s:.0%}" for k, v in split.items()))
+        median_time = float(np.median(times))
+        summary[f"plan_time_median_s{suffix}"] = round(median_time, 4)
+        total = sum(times)
+        for k, v in parts.items():
+            summary[f"plan_time_share_{k}{suffix}"] = round(sum(v) / total, 3)
+        print(f"median plan time ({planner}) {median_time:.3f} s for {args.iterations} iterations; shares: "
+              + ", ".join(f"{k} {sum(v) / total:.0%}" for k, v in parts.items()))
     summary["plan_iterations"] = args.iterations
-    total = sum(times)
-    for k, v in parts.items():
-        summary[f"plan_time_share_{k}"] = round(sum(v) / total, 3)
-    print(f"median plan time {median_time:.3f} s for {args.iterations} iterations; shares: "
-          + ", ".join(f"{k} {sum(v) / total:.0%}" for k, v in parts.items()))
     print("wrote", write("discriminator", rows, summary))
 
 
