@@ -65,6 +65,7 @@ bench: setup
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/planners.py
 	$(PY) benchmarks/neighbour_rules.py
+	$(PY) benchmarks/neighbour_rules.py --scene panda_primitives
 	$(PY) benchmarks/discriminator.py
 	$(PY) benchmarks/builds.py
 

@@ -9,8 +9,8 @@ where it has them the same range (0.5) and goal bias (0.05):
 
 - advplan: RrtStar with its defaults (a shrinking connection radius, informed sampling);
 - advplan_shortcut: the same, then 200 shortcut attempts on the best path (outside the budget, timed);
-- advplan_range_rule: the rule advplan had before (neighbours within `range`, at most 64, uniform
-  sampling), to show what the defaults changed;
+- advplan_range_rule: the neighbour rule advplan had before (neighbours within `range`, at most 64) and
+  uniform sampling, to show what the new rule and informed sampling change (goal_connect stays on);
 - ompl_rrtstar (OMPL's k-nearest rule, k_rrt = 2^(d+1)·e·(1 + 1/d)), ompl_bitstar (BIT*, OMPL's
   defaults), ompl_rrtconnect (a first solution, then OMPL's PathSimplifier for the rest of the budget).
 

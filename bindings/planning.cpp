@@ -141,6 +141,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
                      "The factor over the theorems' constants: shrinking_radius's γ and the automatic k_rrt.")
       .def_readwrite("informed_sampling", &RrtStarSettings::informed_sampling,
                      "Once a solution exists, sample only where a cheaper one can pass (costs with a length_lower_bound).")
+      .def_readwrite("goal_connect", &RrtStarSettings::goal_connect,
+                     "Steer toward a goal sample over the following iterations until reached or blocked (RRT-Connect's "
+                     "greedy extension); off: one step per goal sample.")
       .def_readwrite("shortcut_attempts", &RrtStarSettings::shortcut_attempts,
                      "Random shortcuts of the best path tried after the search, kept where the objective goes down.")
       .def_readwrite("rewire", &RrtStarSettings::rewire)

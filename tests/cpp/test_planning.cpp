@@ -86,15 +86,30 @@ PlanningProblem disk_problem(std::shared_ptr<const Cost> cost) {
   return problem;
 }
 
+/// The disk problem's planner: enough iterations to solve it and rewire a lot.
+RrtStarSettings disk_settings() {
+  RrtStarSettings settings;
+  settings.max_iterations = 1500;
+  settings.range = 1.0;
+  settings.resolution = 0.05;
+  return settings;
+}
+
+/// Starts at the start, ends within the goal tolerance, every edge collision free at the resolution.
+void expect_valid_path(const PlanningProblem& problem, const PlanResult& result) {
+  EXPECT_EQ(result.path.row(0), problem.start.transpose());
+  EXPECT_LE((result.path.row(result.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
+  for (Eigen::Index i = 1; i < result.path.rows(); ++i) {
+    EXPECT_TRUE(problem.world->is_motion_valid(result.path.row(i - 1).transpose(), result.path.row(i).transpose(), 0.05));
+  }
+}
+
 }  // namespace
 
 TEST(RrtStar, PathDependentCostIsExactAfterRewiring) {
   auto cost = std::make_shared<SquaredLength>();
   const PlanningProblem problem = disk_problem(cost);
-  RrtStarSettings settings;
-  settings.max_iterations = 1500;
-  settings.range = 1.0;
-  settings.resolution = 0.05;
+  RrtStarSettings settings = disk_settings();
   settings.seed = 4;
   const PlanResult result = RrtStar(settings).solve(problem);
   ASSERT_EQ(result.status, PlanStatus::Exact);
@@ -104,11 +119,7 @@ TEST(RrtStar, PathDependentCostIsExactAfterRewiring) {
   for (std::size_t i = 1; i < result.cost_history.size(); ++i) {
     EXPECT_LE(result.cost_history[i].cost, result.cost_history[i - 1].cost);
   }
-  EXPECT_EQ(result.path.row(0), problem.start.transpose());
-  EXPECT_LE((result.path.row(result.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
-  for (Eigen::Index i = 1; i < result.path.rows(); ++i) {
-    EXPECT_TRUE(problem.world->is_motion_valid(result.path.row(i - 1).transpose(), result.path.row(i).transpose(), 0.05));
-  }
+  expect_valid_path(problem, result);
   const PlanResult again = RrtStar(settings).solve(problem);
   EXPECT_EQ(again.path, result.path);
   EXPECT_EQ(again.cost, result.cost);
@@ -187,10 +198,7 @@ TEST(RrtStar, InformedSamplingAndShortcutsKeepTheCostExact) {
       cost = std::make_shared<JointPathLength>(2);
     }
     const PlanningProblem problem = disk_problem(cost);
-    RrtStarSettings settings;
-    settings.max_iterations = 1500;
-    settings.range = 1.0;
-    settings.resolution = 0.05;
+    RrtStarSettings settings = disk_settings();
     settings.check_tree_every = 100;
     const PlanResult plain = RrtStar(settings).solve(problem);
     settings.shortcut_attempts = 200;
@@ -202,10 +210,6 @@ TEST(RrtStar, InformedSamplingAndShortcutsKeepTheCostExact) {
     EXPECT_LT(shortened.cost, plain.cost);
     EXPECT_NEAR(shortened.cost, cost->evaluate_path(shortened.path, 2), 1e-9 * shortened.cost);
     EXPECT_EQ(shortened.cost_history.back().cost, shortened.cost);
-    EXPECT_EQ(shortened.path.row(0), problem.start.transpose());
-    EXPECT_LE((shortened.path.row(shortened.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
-    for (Eigen::Index i = 1; i < shortened.path.rows(); ++i) {
-      EXPECT_TRUE(problem.world->is_motion_valid(shortened.path.row(i - 1).transpose(), shortened.path.row(i).transpose(), 0.05));
-    }
+    expect_valid_path(problem, shortened);
   }
 }

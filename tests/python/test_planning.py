@@ -309,3 +309,18 @@ def test_ompl_planners_solve_the_same_problem(maze, planner: str) -> None:
     assert len(result.cost_history) >= 1 and result.cost_history[-1, 2] == pytest.approx(result.cost)
     with pytest.raises(ValueError, match="planner must be"):
         advplan.ompl_plan(problem, settings, "prm")
+
+
+def test_goal_connect_reaches_the_goal_in_fewer_iterations() -> None:
+    """A goal sample is steered toward until reached: in free space the first solution comes after a
+    handful of iterations, where one step per goal sample needs many more."""
+    world = advplan.CollisionWorld(box_robot(7))
+    problem = advplan.PlanningProblem(world, np.full(7, -4.0), np.full(7, 4.0))
+    iterations = {}
+    for connect in (True, False):
+        settings = advplan.RrtStarSettings(max_iterations=20000, range=1.0, seed=3, resolution=0.5,
+                                           stop_at_first_solution=True, goal_connect=connect)
+        result = advplan.RrtStar(settings).solve(problem)
+        assert result.status == advplan.PlanStatus.exact
+        iterations[connect] = result.stats.iterations
+    assert iterations[True] * 3 < iterations[False], iterations

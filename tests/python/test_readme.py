@@ -43,7 +43,7 @@ def test_the_first_steps_say_what_the_comments_say(namespace: dict) -> None:
 
 def test_the_first_plans_solve(namespace: dict) -> None:
     result, baseline = namespace["result"], namespace["baseline"]
-    # 3.45 rad on the portable build (the README's figure); a NATIVE=ON build may round its way to another tree
+    # 3.52 rad on the portable build (the README's figure); a NATIVE=ON build may round its way to another tree
     assert result.status == advplan.PlanStatus.exact and 3.0 < result.cost < 4.0
     np.testing.assert_array_equal(result.path[0], namespace["start"])
     # OMPL seeds its random numbers per process, not per call: it solves this query nearly always

@@ -209,6 +209,8 @@ class Solver {
   Eigen::VectorXd q_rand_, q_new_;
   std::vector<double> feature_new_;
   std::size_t near_ = 0;
+  bool sampled_goal_ = false;  ///< q_rand_ is a goal of the set
+  bool connecting_ = false;    ///< goal_connect: keep steering toward q_rand_ next iteration
   std::vector<std::size_t> neighbours_;
   std::vector<double> candidate_cost_, rewire_cost_;
   std::vector<int> order_, rewire_nodes_, slots_;
@@ -220,7 +222,9 @@ class Solver {
 };
 
 void Solver::sample(Eigen::VectorXd& out) {
-  if (s_.goal_bias > 0 && uniform01() < s_.goal_bias) {
+  if (connecting_) return;  // out still holds the goal being connected to
+  sampled_goal_ = s_.goal_bias > 0 && uniform01() < s_.goal_bias;
+  if (sampled_goal_) {
     out = goals_.row(static_cast<Eigen::Index>(rng_() % static_cast<std::uint64_t>(goals_.rows()))).transpose();
     return;
   }
@@ -447,6 +451,7 @@ bool Solver::extend() {
   }
   const auto q_near = tree_.q(static_cast<int>(near_));
   const double distance = (q_rand_ - q_near).norm();
+  connecting_ = false;
   if (distance < 1e-12) return false;
   if (distance > s_.range) {
     q_new_ = q_near + (q_rand_ - q_near) * (s_.range / distance);
@@ -454,6 +459,7 @@ bool Solver::extend() {
     q_new_ = q_rand_;
   }
   if (!motion_valid(q_near, q_new_)) return false;
+  connecting_ = s_.goal_connect && sampled_goal_ && distance > s_.range;
   ScopedTimer timer(result_.stats.time_features_s);
   cost_->compute_features(q_new_.data(), feature_new_.data());
   return true;

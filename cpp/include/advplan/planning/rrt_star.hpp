@@ -53,6 +53,10 @@ struct RrtStarSettings {
   /// points along it), each kept only if it is valid and the whole objective goes down. Outside
   /// max_time_s; its time is in stats.time_shortcut_s.
   int shortcut_attempts = 0;
+  /// A goal sample is steered toward in steps of `range` over the following iterations, each step a
+  /// normal insertion, until the goal is reached or a step collides (RRT-Connect's greedy extension,
+  /// inside one tree). Off: each goal sample gives one step, as in plain RRT*.
+  bool goal_connect = true;
   bool rewire = true;
   double resolution = 0.01;        ///< motion checking step (joint-space norm)
   std::uint64_t seed = 1;
