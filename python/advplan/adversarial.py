@@ -41,11 +41,12 @@ class Query:
 
 #: The planner's neighbour rule in the learning loop, as every committed experiment was measured with
 #: it: neighbours within 1.5 rad, so that choose-parent and rewiring pick among many prefixes (how D
-#: shapes the tree), at most ⌈1.1 · e · (1 + 1/7) · ln n⌉ and 64 of them, uniform sampling. The
-#: planner's own defaults (k-nearest, informed sampling) converge faster on path length, but the loop
-#: has not been re-measured with them.
+#: shapes the tree), at most ⌈1.1 · e · (1 + 1/7) · ln n⌉ and 64 of them, uniform sampling, one step
+#: per goal sample. The planner's own defaults (a shrinking radius, informed sampling, goal_connect)
+#: converge faster on path length, but the loop has not been re-measured with them.
 LOOP_NEIGHBOURS: dict[str, Any] = {"neighbour_rule": "fixed_radius", "neighbour_radius": 1.5,
-                                   "k_rrt": 1.1 * math.e * (1 + 1 / 7), "max_neighbours": 64, "informed_sampling": False}
+                                   "k_rrt": 1.1 * math.e * (1 + 1 / 7), "max_neighbours": 64, "informed_sampling": False,
+                                   "goal_connect": False}
 
 
 @dataclass
