@@ -14,6 +14,9 @@
 
 namespace advplan::detail {
 
+/// Volume of the unit ball in d dimensions, ζ_d = π^(d/2) / Γ(d/2 + 1).
+inline double unit_ball_volume(int d) { return std::pow(std::numbers::pi, d / 2.0) / std::tgamma(d / 2.0 + 1); }
+
 /// Where a cheaper solution can pass once one exists: {q : ‖q − start‖ + min_g ‖q − g‖ ≤ L}, a union
 /// of prolate hyperspheroids with foci start and g. Sampled uniformly (an ellipsoid picked by volume,
 /// a point in it, kept with probability 1 / the number of ellipsoids holding it), or, when the union is
@@ -39,8 +42,7 @@ class InformedSet {
       total += bound / 2 * std::pow(minor, dof_ - 1);
       ellipsoids_.push_back({static_cast<int>(g), minor, total});
     }
-    const double ball = std::pow(std::numbers::pi, dof_ / 2.0) / std::tgamma(dof_ / 2.0 + 1);
-    from_box_ = total * ball >= box_volume_;
+    from_box_ = total * unit_ball_volume(dof_) >= box_volume_;
   }
 
   bool empty() const { return ellipsoids_.empty(); }
@@ -67,9 +69,9 @@ class InformedSet {
       in_ellipsoid(uniform01, e, out);
       if (((out.array() < lower_.array()) || (out.array() > upper_.array())).any()) continue;
       int holding = 0;  // ellipsoids holding the point: keep it with probability 1/holding
+      const double from_start = (out - start_).norm();
       for (const auto& other : ellipsoids_) {
-        const Eigen::Index g = other.goal;
-        if ((out - start_).norm() + (goals_.row(g).transpose() - out).norm() <= bound_) ++holding;
+        if (from_start + (goals_.row(other.goal).transpose() - out).norm() <= bound_) ++holding;
       }
       if (holding <= 1 || uniform01() * holding < 1.0) return true;
     }

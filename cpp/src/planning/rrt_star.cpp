@@ -128,6 +128,12 @@ class Solver {
         cost_(problem.cost ? problem.cost : std::make_shared<JointPathLength>(dof_)),
         additive_(cost_->is_additive()),
         length_bound_(s_.informed_sampling ? cost_->length_lower_bound() : 0.0),
+        k_rrt_(settings.k_rrt > 0 ? settings.k_rrt
+                                  : settings.rewire_factor * std::pow(2.0, dof_ + 1) * std::numbers::e * (1 + 1.0 / dof_)),
+        radius_gamma_(settings.rewire_factor *
+                      std::pow(2 * (1 + 1.0 / dof_) * (robot_.upper_limits() - robot_.lower_limits()).prod() /
+                                   detail::unit_ball_volume(dof_),
+                               1.0 / dof_)),
         tree_{dof_, cost_->feature_size(), {}, {}, {}, {}, {}, {}},
         nn_(tree_.states, dof_),
         batch_(dof_, cost_->feature_size()),
@@ -192,6 +198,8 @@ class Solver {
   std::shared_ptr<const Cost> cost_;
   const bool additive_;
   const double length_bound_;  ///< informed sampling's c; 0: off
+  const double k_rrt_;         ///< k = ⌈k_rrt_ · ln n⌉ (k_nearest, fixed_radius)
+  const double radius_gamma_;  ///< shrinking_radius: r = radius_gamma_ · (ln n / n)^(1/d)
   Tree tree_;
   detail::NearestNeighbors nn_;
   PrefixBatch batch_;
@@ -378,19 +386,14 @@ void Solver::store_path(int node) {
 void Solver::neighbours_of(const double* state) {
   ScopedTimer timer(result_.stats.time_nearest_s);
   const double n = tree_.size();
-  const double d = dof_;
-  const double k_rrt = s_.k_rrt > 0 ? s_.k_rrt : s_.rewire_factor * std::pow(2.0, d + 1) * std::numbers::e * (1 + 1 / d);
-  std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(k_rrt * std::log(n + 1.0))));
+  std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(n + 1.0))));
   if (s_.max_neighbours > 0) k = std::min<std::size_t>(k, static_cast<std::size_t>(s_.max_neighbours));
   switch (s_.neighbour_rule) {
     case NeighbourRule::KNearest:
       nn_.k_nearest(state, k, neighbours_);
       return;
     case NeighbourRule::ShrinkingRadius: {
-      const double box = (robot_.upper_limits() - robot_.lower_limits()).prod();
-      const double ball = std::pow(std::numbers::pi, d / 2) / std::tgamma(d / 2 + 1);
-      const double gamma = s_.rewire_factor * std::pow(2 * (1 + 1 / d) * box / ball, 1 / d);
-      nn_.within_radius(state, gamma * std::pow(std::log(n + 1.0) / (n + 1.0), 1 / d), neighbours_);
+      nn_.within_radius(state, radius_gamma_ * std::pow(std::log(n + 1.0) / (n + 1.0), 1.0 / dof_), neighbours_);
       if (s_.max_neighbours > 0 && neighbours_.size() > static_cast<std::size_t>(s_.max_neighbours)) {
         neighbours_.resize(static_cast<std::size_t>(s_.max_neighbours));
       }
@@ -597,8 +600,9 @@ void Solver::shortcut() {
     };
     const Eigen::VectorXd a = point(i, t1), b = point(j, t2);
     // The pieces of edges i and j that stay are checked again on their own, so that the result holds
-    // at the checking resolution however it is re-checked.
-    if (!world_.is_valid(a, *ws_) || !motion_valid(path.row(i).transpose(), a) || !motion_valid(a, b) ||
+    // at the checking resolution however it is re-checked (a motion check checks its end state first,
+    // so a is known valid before a → b is checked from it).
+    if (!motion_valid(path.row(i).transpose(), a) || !motion_valid(a, b) ||
         !motion_valid(b, path.row(j + 1).transpose())) {
       continue;
     }
