@@ -7,6 +7,8 @@
 #include "advplan/planning/rrt_star.hpp"
 #include "numpy_io.hpp"
 
+#include <optional>
+
 namespace py = pybind11;
 using namespace advplan;
 using namespace advplan::bindings;
@@ -245,7 +247,7 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       });
   py::class_<PlanningProblem>(m, "PlanningProblem", "A start, a goal set and a cost in a CollisionWorld.")
       .def(py::init([](std::shared_ptr<CollisionWorld> world, const ArrayD& start, const ArrayD& goals, double goal_tolerance,
-                       std::shared_ptr<Cost> cost) {
+                       std::shared_ptr<Cost> cost, const std::optional<ArrayD>& goal_costs) {
              if (!world) throw py::value_error("world is None");
              const py::ssize_t dof = world->robot().dof();
              PlanningProblem problem;
@@ -254,14 +256,17 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
              problem.goal_tolerance = goal_tolerance;
              problem.world = std::move(world);
              problem.cost = std::move(cost);
+             if (goal_costs) problem.goal_costs = as_vector(*goal_costs, "goal_costs", problem.goals.rows());
              return problem;
            }),
            py::arg("world"), py::arg("start"), py::arg("goals"), py::kw_only(), py::arg("goal_tolerance") = 0.01,
-           py::arg("cost") = nullptr,
-           "start (dof,); goals (G, dof) or (dof,); cost None means joint-space path length.")
+           py::arg("cost") = nullptr, py::arg("goal_costs") = py::none(),
+           "start (dof,); goals (G, dof) or (dof,); cost None means joint-space path length; goal_costs (G,) a terminal "
+           "cost per goal (finite, ≥ 0) added to a solution reaching it, so the planner weighs which goal to reach.")
       .def_property_readonly("start", [](const PlanningProblem& p) { return p.start; })
       .def_property_readonly("goals", [](const PlanningProblem& p) { return p.goals; })
       .def_readonly("goal_tolerance", &PlanningProblem::goal_tolerance)
+      .def_property_readonly("goal_costs", [](const PlanningProblem& p) { return p.goal_costs; })
       .def_property_readonly("world", [](const PlanningProblem& p) { return std::const_pointer_cast<CollisionWorld>(p.world); })
       .def_property_readonly("cost", [](const PlanningProblem& p) { return std::const_pointer_cast<Cost>(p.cost); });
   py::class_<RrtStar>(m, "RrtStar", "RRT* for path-dependent costs (see the README).")

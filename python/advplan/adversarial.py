@@ -34,10 +34,12 @@ from advplan.runs import (
 
 @dataclass
 class Query:
-    """A start (dof,) and a goal set (G, dof)."""
+    """A start (dof,), a goal set (G, dof) and optionally a terminal cost per goal (G,; see
+    PlanningProblem's goal_costs) that every plan of the query adds to the goal it reaches."""
 
     start: np.ndarray
     goals: np.ndarray
+    goal_costs: np.ndarray | None = None
 
 #: The planner's neighbour rule in the learning loop, as every committed experiment was measured with
 #: it: neighbours within 1.5 rad, so that choose-parent and rewiring pick among many prefixes (how D
@@ -120,20 +122,24 @@ def heldout_auc(network: advplan.DiscriminatorNetwork, real: Sequence[np.ndarray
     return D.roc_auc(network.forward(x), np.r_[np.ones(len(real)), np.zeros(len(planned))])
 
 
+def problem_of(world: advplan.CollisionWorld, query: Query, goal_tolerance: float, cost: advplan.Cost) -> advplan.PlanningProblem:
+    return advplan.PlanningProblem(world, query.start, query.goals, goal_tolerance=goal_tolerance, cost=cost,
+                                   goal_costs=query.goal_costs)
+
+
 def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
                 normalisation: str, edge_step: float, weights: list[bytes], weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
-                base_seed: int, indices: list[int], starts: list[np.ndarray], goals: list[np.ndarray]) -> list[advplan.PlanResult]:
+                base_seed: int, indices: list[int], queries: list[Query]) -> list[advplan.PlanResult]:
     """Plans some queries in a Ray worker, rebuilding the scene and the cost there (the C++ objects do
     not travel). Query i gets derive_seed(base_seed, i), as in plan_many, so results match local runs."""
     world = world_factory()
     encoder = advplan.MotionEncoder(world.robot, key_links, samples, normalisation, edge_step)
     cost = make_cost(world, encoder, load_networks(weights), weight, phi)
     results = []
-    for index, start, goal_set in zip(indices, starts, goals):
+    for index, query in zip(indices, queries):
         settings = advplan.RrtStarSettings(**planner)
         settings.seed = advplan.derive_seed(base_seed, index)
-        problem = advplan.PlanningProblem(world, start, goal_set, goal_tolerance=goal_tolerance, cost=cost)
-        results.append(advplan.RrtStar(settings).solve(problem))
+        results.append(advplan.RrtStar(settings).solve(problem_of(world, query, goal_tolerance, cost)))
     return results
 
 
@@ -143,14 +149,17 @@ class AdversarialLoop:
                  run: str | Path, evaluate: Evaluation | None = None, *, key_point_demonstrations: bool = False,
                  progress: bool = True, ray_address: str | None = None,
                  world_factory: Callable[[], advplan.CollisionWorld] | None = None,
-                 experiment: dict[str, Any] | None = None, extra_fakes: Sequence[np.ndarray] = ()) -> None:
+                 experiment: dict[str, Any] | None = None, extra_fakes: Sequence[np.ndarray] = (),
+                 goal_costs: Callable[[Query], np.ndarray] | None = None) -> None:
         """ray_address: plan on a Ray cluster ("local": the Ray instance this process has initialised,
         or a new local one); the workers rebuild the world with `world_factory` (picklable).
         experiment: the settings of the experiment around the loop (JSON-able); recorded with the
         loop's and, like them, required to be unchanged when a run resumes.
         extra_fakes: joint-space paths that join the planner's motions as fakes in every training (for
         example perturbed paths that show D what a motion that is not human looks like before the
-        planner finds such motions itself)."""
+        planner finds such motions itself).
+        goal_costs: a terminal cost per goal of a query (Query.goal_costs) for every plan from iteration
+        1 on, beside the discriminator's term; iteration 0 stays the naive planner."""
         if not queries:
             raise ValueError("AdversarialLoop: no queries")
         if not demonstrations:
@@ -169,6 +178,7 @@ class AdversarialLoop:
         self.ray_address, self.world_factory = ray_address, world_factory
         self.experiment = experiment or {}
         self.extra_fake_paths = [p for p in extra_fakes if len(p) >= 2]
+        self.goal_costs = goal_costs
         self._fake_cache: dict[int, tuple[np.ndarray, np.ndarray, int]] = {}
         if settings.naive_fake_share is not None and not 0 < settings.naive_fake_share < 1:
             raise ValueError(f"naive_fake_share must lie in (0, 1) or be None, got {settings.naive_fake_share}")
@@ -179,12 +189,13 @@ class AdversarialLoop:
     def plan(self, queries: Sequence[Query], weights: Sequence[Path], iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
         """Plans `queries` with path length, plus the mean φ of the discriminators in `weights`."""
         base_seed = advplan.derive_seed(self.settings.seed + salt, iteration)
+        if self.goal_costs is not None and iteration > 0:
+            queries = [dataclasses.replace(q, goal_costs=self.goal_costs(q)) for q in queries]
         if self.ray_address is not None:
             return self._plan_on_ray(queries, weights, base_seed)
         networks = [advplan.DiscriminatorNetwork.load(str(w)) for w in weights]
         cost = make_cost(self.world, self.encoder, networks, self.settings.discriminator_weight, self.settings.phi)
-        problems = [advplan.PlanningProblem(self.world, q.start, q.goals, goal_tolerance=self.settings.goal_tolerance,
-                                            cost=cost) for q in queries]
+        problems = [problem_of(self.world, q, self.settings.goal_tolerance, cost) for q in queries]
         settings = advplan.RrtStarSettings(**self.settings.planner)
         settings.seed = base_seed
         # In slices, for a progress bar; first_index keeps every query's seed what one call would give.
@@ -223,7 +234,7 @@ class AdversarialLoop:
                                              self.encoder.normalisation, self.encoder.edge_step, blobs,
                                              self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
                                              self.settings.goal_tolerance, base_seed, indices,
-                                             [queries[i].start for i in indices], [queries[i].goals for i in indices]))
+                                             [queries[i] for i in indices]))
             pending = futures
             while pending:
                 _, pending = ray.wait(pending, num_returns=len(pending), timeout=2.0)

@@ -261,9 +261,10 @@ def _train(real: np.ndarray, fake: np.ndarray, real_groups: np.ndarray, fake_gro
 
 def export_discriminator(model: Discriminator, path: str | Path, *, key_links: Sequence[str], phi: str = "neg_log",
                          resampling: str = "direction_arc_length", normalisation: str = "none",
-                         edge_step: float = 0.0) -> Path:
+                         edge_step: float = 0.0, notes: dict[str, str] | None = None) -> Path:
     """Writes the weights and what the C++ side checks them against (architecture, samples, key
-    links, resampling rule, normalisation, edge step, φ) as one safetensors file, atomically."""
+    links, resampling rule, normalisation, edge step, φ) as one safetensors file, atomically;
+    `notes`: further metadata strings kept with them (e.g. the validation AUC)."""
     if phi not in PHIS:
         raise ValueError(f"phi must be one of {PHIS}, got {phi!r}")
     a = model.architecture
@@ -272,6 +273,10 @@ def export_discriminator(model: Discriminator, path: str | Path, *, key_links: S
                 "key_links": json.dumps(list(key_links)), "resampling": resampling,
                 "normalisation": normalisation, "edge_step": repr(float(edge_step)), "phi": phi,
                 "multiply_adds": str(a.multiply_adds())}
+    clashes = sorted(set(notes or {}) & set(metadata))
+    if clashes:
+        raise ValueError(f"export_discriminator: notes may not redefine {clashes}")
+    metadata.update(notes or {})
     tensors = {name: t.detach().contiguous().to(torch.float32) for name, t in model.state_dict().items()}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -213,3 +213,29 @@ TEST(RrtStar, InformedSamplingAndShortcutsKeepTheCostExact) {
     expect_valid_path(problem, shortened);
   }
 }
+
+TEST(RrtStar, GoalCostsChooseWhichGoalToReach) {
+  // Two goals: (9, 9) beyond the pillar and (9, 1), nearer. A terminal cost on the near goal larger
+  // than the detour to the far one must send the plan to the far one; the reported cost is the path's
+  // plus its goal's terminal cost, with informed sampling and shortcuts on.
+  auto cost = std::make_shared<JointPathLength>(2);
+  PlanningProblem problem = disk_problem(cost);
+  problem.goals = RowMatrixXd(2, 2);
+  problem.goals << 9, 9, 9, 1;
+  RrtStarSettings settings = disk_settings();
+  settings.shortcut_attempts = 50;
+  settings.check_tree_every = 100;
+  const PlanResult free_choice = RrtStar(settings).solve(problem);
+  ASSERT_EQ(free_choice.status, PlanStatus::Exact);
+  EXPECT_EQ(free_choice.goal_index, 1);
+  problem.goal_costs = Eigen::Vector2d(0.5, 20.0);
+  const PlanResult weighed = RrtStar(settings).solve(problem);
+  ASSERT_EQ(weighed.status, PlanStatus::Exact);
+  EXPECT_EQ(weighed.goal_index, 0);
+  EXPECT_NEAR(weighed.cost, cost->evaluate_path(weighed.path, 2) + 0.5, 1e-9 * weighed.cost);
+  EXPECT_LE((weighed.path.row(weighed.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
+  problem.goal_costs = Eigen::Vector3d(0, 0, 0);
+  EXPECT_THROW(RrtStar(settings).solve(problem), std::invalid_argument);
+  problem.goal_costs = Eigen::Vector2d(0, -1);
+  EXPECT_THROW(RrtStar(settings).solve(problem), std::invalid_argument);
+}

@@ -51,6 +51,10 @@ RowMatrixXd to_matrix(const og::PathGeometric& path, int dof) {
 
 PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings& settings, OmplPlanner which) {
   check_planning_input(problem, settings);
+  if (problem.goal_costs.size() != 0) {
+    throw std::invalid_argument("PlanningProblem: goal_costs are not supported by the OMPL baseline (its goal set is "
+                                "reached at no cost); plan with advplan's RrtStar, or leave them out");
+  }
   if (problem.cost && !dynamic_cast<const JointPathLength*>(problem.cost.get())) {
     throw std::invalid_argument("the OMPL baseline minimises joint-space path length only, not '" + problem.cost->name() + "'");
   }

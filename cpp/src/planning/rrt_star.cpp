@@ -183,6 +183,8 @@ class Solver {
   void refresh_costs(const std::vector<int>& nodes);
   /// Records `node` as reaching a goal if it lies within the tolerance of one.
   void note_if_goal(int node);
+  /// The terminal cost of reaching the goal of problem row `row` (PlanningProblem::goal_costs).
+  double goal_cost(int row) const { return p_.goal_costs.size() ? p_.goal_costs[row] : 0.0; }
   void update_best(double elapsed);
   /// result_.path ← the tree path root → node.
   void store_path(int node);
@@ -213,6 +215,7 @@ class Solver {
   std::vector<int> goal_of_node_;
   std::unique_ptr<detail::InformedSet> informed_;
   double informed_for_cost_ = std::numeric_limits<double>::infinity();  ///< the best cost informed_ was set for
+  double min_goal_cost_ = 0.0;  ///< the smallest terminal cost among the valid goals
   // Per-iteration scratch, kept to reuse its memory.
   Eigen::VectorXd q_rand_, q_new_;
   std::vector<double> feature_new_;
@@ -239,7 +242,8 @@ void Solver::sample(Eigen::VectorXd& out) {
   if (length_bound_ > 0 && std::isfinite(best_cost_)) {
     if (best_cost_ < informed_for_cost_) {
       // A path reaches within goal_tolerance of its goal, so it may be that much shorter.
-      informed_->set_bound(best_cost_ / length_bound_ + p_.goal_tolerance);
+      // A cheaper solution's path costs less than the best minus its goal's terminal cost.
+      informed_->set_bound((best_cost_ - min_goal_cost_) / length_bound_ + p_.goal_tolerance);
       informed_for_cost_ = best_cost_;
     }
     if (!informed_->empty() && informed_->sample([this] { return uniform01(); }, out, 64)) {
@@ -363,11 +367,16 @@ void Solver::update_best(double elapsed) {
   if (goal_nodes_.empty()) return;
   if (!additive_) refresh_costs(goal_nodes_);
   int best = -1;
+  double cheapest = best_cost_;
   for (int n : goal_nodes_) {
-    if (tree_.cost[n] < best_cost_ && (best < 0 || tree_.cost[n] < tree_.cost[best])) best = n;
+    const double total = tree_.cost[n] + goal_cost(goal_of_node_[n]);
+    if (total < cheapest) {
+      cheapest = total;
+      best = n;
+    }
   }
   if (best < 0) return;
-  best_cost_ = tree_.cost[best];
+  best_cost_ = cheapest;
   store_path(best);
   result_.cost = best_cost_;
   result_.goal_index = goal_of_node_[best];
@@ -423,6 +432,8 @@ bool Solver::plant_root() {
   }
   goals_.resize(static_cast<Eigen::Index>(goal_rows_.size()), dof_);
   for (std::size_t i = 0; i < goal_rows_.size(); ++i) goals_.row(static_cast<Eigen::Index>(i)) = p_.goals.row(goal_rows_[i]);
+  min_goal_cost_ = std::numeric_limits<double>::infinity();
+  for (int row : goal_rows_) min_goal_cost_ = std::min(min_goal_cost_, goal_cost(row));
   if (length_bound_ > 0) informed_ = std::make_unique<detail::InformedSet>(p_.start, goals_, robot_.lower_limits(), robot_.upper_limits());
 
   {
@@ -620,6 +631,7 @@ void Solver::shortcut() {
       cost = cost_->evaluate_path(candidate, dof_);
     }
     ++result_.stats.cost_evaluations;
+    cost += goal_cost(result_.goal_index);  // a shortcut keeps the path's end, and so its goal
     if (!(cost < result_.cost - 1e-12)) continue;
     path = std::move(candidate);
     result_.cost = cost;
@@ -691,6 +703,18 @@ void check_planning_input(const PlanningProblem& problem, const RrtStarSettings&
   if (!problem.goals.allFinite()) throw std::invalid_argument("PlanningProblem: goals contain NaN or infinity");
   if (!std::isfinite(problem.goal_tolerance) || problem.goal_tolerance < 0) {
     throw std::invalid_argument("PlanningProblem: goal_tolerance must be non-negative and finite");
+  }
+  if (problem.goal_costs.size() != 0) {
+    if (problem.goal_costs.size() != problem.goals.rows()) {
+      throw std::invalid_argument("PlanningProblem: goal_costs has " + std::to_string(problem.goal_costs.size()) +
+                                  " entries, expected one per goal (" + std::to_string(problem.goals.rows()) + ")");
+    }
+    for (Eigen::Index g = 0; g < problem.goal_costs.size(); ++g) {
+      if (!std::isfinite(problem.goal_costs[g]) || problem.goal_costs[g] < 0) {
+        throw std::invalid_argument("PlanningProblem: goal_costs[" + std::to_string(g) + "] = " +
+                                    std::to_string(problem.goal_costs[g]) + ": terminal costs must be finite and ≥ 0");
+      }
+    }
   }
 }
 

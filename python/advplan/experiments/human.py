@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+import torch
 
 import advplan
 from advplan import discriminator as D
@@ -45,6 +46,11 @@ from advplan.runs import (
 #: Virga et al., Table II: RMSE (m) of the naive planner and of the learned one.
 PAPER_RMSE = {"elbow": {"naive": 0.333, "learned": 0.272}, "hand": {"naive": 0.005, "learned": 0.001}}
 KEY_LINKS = ["shoulder", "elbow", "wrist"]
+
+
+#: The posture network: the two "samples" are the start's and the goal's elbow and wrist relative to
+#: the shoulder (width 6); a kernel of 3 over the two lets each layer see both.
+POSTURE_ARCHITECTURE = D.Architecture(samples=2, width=6, channels=(64, 64), kernel=3, strides=(1, 1))
 
 
 @dataclass
@@ -94,6 +100,15 @@ class HumanSettings:
     #: r draws every planner edge at this joint-space step (rad; MotionEncoder.edge_step): with it,
     #: demonstrations should keep a fine state rate too (a small demonstration_step_m, or None).
     edge_step: float = 0.0
+    #: Hand mode: from iteration 1 on, a goal of the set costs posture_weight · −log P(x), P a second
+    #: network's probability that the posture x (the start's and this goal's elbow and wrist) is a
+    #: person's (posture_network); 0: off. 3 chosen on a validation split of the training trials
+    #: (validation=True, seeds 0 and 1; picking the goal by straight-line length + weight · −log P):
+    #: swivel error at the goal 28.7° / 21.4° with weight 0 (the nearest goal), 14.0° / 11.6° with 1,
+    #: 13.6° / 11.4° with 3, 13.9° / 11.9° with 10.
+    posture_weight: float = 3.0
+    posture_training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(
+        epochs=300, architecture=POSTURE_ARCHITECTURE, progress=False))
     #: Weight 1, not the sphere's 5: with 5 the planner chases a weak early D into detours and the
     #: RMSE doubles at iteration 1 (README, "Learning to be human").
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
@@ -287,8 +302,38 @@ class HumanExperiment:
         ends = np.array([d[-1] for d in demonstrations]).reshape(-1, 3, 3)
         return ends[:, 2], swivel_angle(ends)
 
+    # ---- the posture network ----
+    def posture_network(self, demonstrations: list[np.ndarray], queries: list[Query], path: Path) -> tuple[D.Discriminator, float]:
+        """The network behind the goal costs (posture_weight), trained once before the loop: the
+        postures people end in — every training motion's start and end (scaled key points) — against
+        every posture the training queries' goal sets offer, with the query's start. It learns where,
+        for a wrist goal and a start, people put the elbow, against the uniform spread of the goal set.
+        Written to `path` (and read from there when a run resumes). Returns it and its validation AUC."""
+        if path.is_file():
+            model, metadata = D.load_discriminator(path)
+            return model, float(metadata.get("val_auc", "nan"))
+        real = posture_features(np.array([[d[0], d[-1]] for d in demonstrations]))
+        fake = np.concatenate([self.goal_postures(q) for q in queries])
+        model, history = D.train_discriminator(real, fake, self.settings.posture_training)
+        auc = float(history[-1].get("val_auc", float("nan")))
+        D.export_discriminator(model, path, key_links=KEY_LINKS, notes={"val_auc": repr(auc)})
+        return model, auc
+
+    def goal_postures(self, query: Query) -> np.ndarray:
+        """posture_features of the query's start with each of its goals: (G, 2, 6)."""
+        start = self.arm.link_positions(query.start, KEY_LINKS)
+        return posture_features(np.stack([np.stack([start, self.arm.link_positions(g, KEY_LINKS)]) for g in query.goals]))
+
+    def posture_goal_costs(self, model: D.Discriminator) -> Any:
+        """Query → posture_weight · −log P(posture) per goal (finite, ≥ 0: softplus of −logit)."""
+        def costs(query: Query) -> np.ndarray:
+            with torch.no_grad():
+                logits = model(torch.from_numpy(self.goal_postures(query))).numpy().astype(float)
+            return self.settings.posture_weight * np.logaddexp(0.0, -logits)
+        return costs
+
     def baselines(self, humans: list[np.ndarray], queries: list[Query], human_goals: list[np.ndarray],
-                  demonstrated: tuple[np.ndarray, np.ndarray]) -> dict[str, Any]:
+                  demonstrated: tuple[np.ndarray, np.ndarray], goal_costs: Any = None) -> dict[str, Any]:
         """Straight joint lines from the start to a goal each baseline picks: the goal of the set
         nearest in joint space ("straight_line"); the one with the elbow lowest ("elbow_low": the
         minimum-potential-energy posture rule, which keeps the upper arm hanging as far as the hand
@@ -296,7 +341,9 @@ class HumanExperiment:
         motions that end nearest the wrist goal ("nearest_demonstrations": a regression of the posture
         on the hand position, learned from the demonstrations and told what a swivel angle is — what
         a learner that chooses postures well should reach); the human's own goal configuration
-        ("oracle", the floor). `demonstrated`: demonstrated_postures of the training motions."""
+        ("oracle", the floor). `demonstrated`: demonstrated_postures of the training motions. With
+        goal_costs (posture_goal_costs), also the goal of least joint distance + goal cost
+        ("posture_network": the learned posture preference alone, without the planner)."""
         def line(pick) -> list[np.ndarray]:
             return [np.stack([q.start, pick(q, g)]) for q, g in zip(queries, human_goals, strict=True)]
 
@@ -315,6 +362,9 @@ class HumanExperiment:
         if self.settings.goal == "hand":
             out["elbow_low"] = self.rmse_summary(humans, line(elbow_low))
             out["nearest_demonstrations"] = self.rmse_summary(humans, line(demonstrated_swivel))
+            if goal_costs is not None:
+                out["posture_network"] = self.rmse_summary(humans, line(
+                    lambda q, _: q.goals[np.argmin(np.linalg.norm(q.goals - q.start, axis=1) + goal_costs(q))]))
         return out
 
     # ---- the run ----
@@ -369,8 +419,15 @@ class HumanExperiment:
             return out
 
         demonstrated = self.demonstrated_postures([self.scaled(p) for p in train.points])
+        goal_costs, posture_auc = None, None
+        if s.goal == "hand" and s.posture_weight > 0:
+            t = time.perf_counter()
+            model, posture_auc = self.posture_network([self.scaled(p) for p in train.points], train_queries,
+                                                      self.run_dir / "posture.safetensors")
+            goal_costs = self.posture_goal_costs(model)
+            stages["posture_network_s"] = time.perf_counter() - t
         baselines = grouped(lambda ix: self.baselines([test_humans[i] for i in ix], [test_queries[i] for i in ix],
-                                                      [retargeted.human_goals[i] for i in ix], demonstrated))
+                                                      [retargeted.human_goals[i] for i in ix], demonstrated, goal_costs))
         # The test motions as D sees demonstrations (redrawn like them), for its held-out AUC.
         test_encodings = [self.encoder.encode_key_points(self.sparse(h)) for h in test_humans]
 
@@ -400,14 +457,14 @@ class HumanExperiment:
         loop = AdversarialLoop(self.world, self.encoder, demonstrations, train_queries, loop_settings, self.run_dir, evaluate,
                                key_point_demonstrations=True, progress=progress, ray_address=ray_address,
                                world_factory=world, experiment=dataclasses.asdict(s),
-                               extra_fakes=extra_fakes)
+                               extra_fakes=extra_fakes, goal_costs=goal_costs)
         iterations = loop.run(resume=resume)
         summary = {
             "settings": dataclasses.asdict(s), "version": advplan.__version__, "database": str(self.database),
             "motions": len(motions), "trials": len(set(motions.trials)),
             "training_motions": len(train), "test_motions": len(test), "training_queries": len(train_queries),
             "test_queries": len(test_queries), "demonstration_samples": len(loop.real),
-            "goal_mode": s.goal, "test_subjects": sorted(unseen),
+            "goal_mode": s.goal, "test_subjects": sorted(unseen), "posture_val_auc": posture_auc,
             "test_groups": {name: len(indices) for name, indices in groups.items()},
             "baselines": {**baselines, "naive": naive_figures(iterations[0])}, "stages": stages,
             "wall_time_s": time.perf_counter() - wall, "iterations": iterations,
@@ -476,6 +533,13 @@ def naive_figures(record: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in record.items() if k in COMPARISON_FIGURES or k in TEST_GROUPS}
 
 
+def posture_features(points: np.ndarray) -> np.ndarray:
+    """Key points (N, 2, 3, 3) — shoulder, elbow, wrist at a motion's start and at its end — → the
+    posture network's input (N, 2, 6): elbow and wrist relative to the shoulder, float32."""
+    points = np.asarray(points, dtype=float)
+    return (points[:, :, 1:] - points[:, :, :1]).reshape(len(points), 2, 6).astype(np.float32)
+
+
 def nearest_goal(query: Query) -> np.ndarray:
     """The goal of the query's set nearest its start in joint space."""
     return query.goals[np.argmin(np.linalg.norm(query.goals - query.start, axis=1))]
@@ -539,6 +603,7 @@ NEIGHBOURS = 20
 BASELINE_NAMES = {"straight_line": "straight joint line (to the nearest goal)",
                   "elbow_low": "elbow as low as possible (minimum potential energy), straight line",
                   "nearest_demonstrations": f"swivel of the {NEIGHBOURS} demonstrations ending nearest the wrist goal, straight line",
+                  "posture_network": "goal the posture network prefers (with the joint distance), straight line",
                   "oracle": "the human's own goal configuration, straight line (floor)"}
 
 

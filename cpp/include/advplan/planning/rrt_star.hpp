@@ -18,6 +18,10 @@ struct PlanningProblem {
   RowMatrixXd goals;                 ///< G × dof goal configurations (a goal set)
   double goal_tolerance = 0.01;      ///< a node within this joint-space distance of a goal reaches it
   std::shared_ptr<const Cost> cost;  ///< null: joint-space path length
+  /// A terminal cost per goal (G values, finite, ≥ 0; empty: none): a solution reaching goal g costs
+  /// its path's cost plus goal_costs[g], so the planner weighs which goal of the set to reach, not
+  /// only how (e.g. a learned preference among a redundant arm's postures). advplan's RRT* only.
+  Eigen::VectorXd goal_costs;
 };
 
 /// Which tree nodes are the candidates of choose-parent and rewiring.
@@ -108,6 +112,7 @@ struct CostSample {
 struct PlanResult {
   PlanStatus status = PlanStatus::IterationLimit;
   RowMatrixXd path;  ///< N × dof, start first; empty without a solution
+  /// The path's cost, plus the goal's goal_costs entry for an exact solution.
   double cost = std::numeric_limits<double>::infinity();
   int goal_index = -1;  ///< the goal configuration reached (row of PlanningProblem::goals)
   PlanStats stats;
