@@ -6,8 +6,10 @@ z up, the frame of advplan's human arm (a T-pose is the arm's zero configuration
 mirrored (y → −y) onto a right arm. Each arm is then cut into motions where the wrist, relative to
 the shoulder, moves at least `speed_threshold` (τ_v), and each motion is sampled at `state_rate_hz`.
 
-Loading the whole subset takes seconds; the result is cached as one npz named by a hash of the files
-(paths, sizes, modification times) and the settings, so it is rebuilt when either changes.
+Trials are parsed in parallel (one process per core), each worker returning only its motions, so
+memory stays bounded by the motions, never by the frames of the whole database; a file that cannot
+be read is reported and skipped, not fatal. The result is cached as one npz named by a hash of the
+files (paths, sizes, modification times) and the settings, so it is rebuilt when either changes.
 """
 
 from __future__ import annotations
@@ -16,9 +18,12 @@ import csv
 import dataclasses
 import hashlib
 import json
+import multiprocessing
 import os
 import re
-from dataclasses import dataclass
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
 
@@ -28,7 +33,7 @@ from advplan import mocap
 from advplan.runs import load_paths_and_arrays, save_paths
 
 #: Bump when the extraction changes, so that old caches are not used.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 KEY_POINTS = ("shoulder", "elbow", "wrist")
 #: CMU thorax frame (X left, Y up, Z forward) → body frame (x forward, y left, z up).
 _CMU_TO_BODY = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -64,6 +69,8 @@ class ArmMotions:
     frame_rates: list[float]   #: of the trial, Hz
     sources: list[str]         #: file read, relative to the database
     settings: MotionSettings
+    #: Files that could not be read, each "path: why" (skipped; the other trials are loaded).
+    skipped: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -78,20 +85,22 @@ class ArmMotions:
         pick = [int(i) for i in indices]
         return ArmMotions([self.points[i] for i in pick], [self.trials[i] for i in pick], [self.sides[i] for i in pick],
                           [self.start_frames[i] for i in pick], [self.frame_rates[i] for i in pick],
-                          [self.sources[i] for i in pick], self.settings)
+                          [self.sources[i] for i in pick], self.settings, list(self.skipped))
 
     def save(self, path: Path) -> None:
         save_paths(path, self.points, trials=np.array(self.trials, dtype=str), sides=np.array(self.sides, dtype=str),
                    start_frames=np.array(self.start_frames, dtype=np.int64),
                    frame_rates=np.array(self.frame_rates, dtype=float), sources=np.array(self.sources, dtype=str),
-                   settings=np.array(json.dumps(dataclasses.asdict(self.settings))))
+                   settings=np.array(json.dumps(dataclasses.asdict(self.settings))),
+                   skipped=np.array(self.skipped, dtype=str))
 
     @classmethod
     def load(cls, path: Path) -> ArmMotions:
         points, data = load_paths_and_arrays(path)
         return cls(points, [str(t) for t in data["trials"]], [str(s) for s in data["sides"]],
                    [int(f) for f in data["start_frames"]], [float(r) for r in data["frame_rates"]],
-                   [str(s) for s in data["sources"]], MotionSettings(**json.loads(str(data["settings"]))))
+                   [str(s) for s in data["sources"]], MotionSettings(**json.loads(str(data["settings"]))),
+                   [str(s) for s in data["skipped"]] if "skipped" in data else [])
 
 
 # ---------------------------------------------------------------- one trial → arms
@@ -107,10 +116,10 @@ def bvh_arms(motion: mocap.BvhMotion) -> dict[str, np.ndarray]:
     conversion lost the rwrist bone, so the anatomical wrist is RightForeArm + 1.5 (RightHand − RightForeArm)
     (rradius = 2 × rwrist in CMU skeletons)."""
     arms = {}
-    for side, prefix in (("right", "Right"), ("left", "Left")):
-        names = ["Spine1", f"{prefix}Arm", f"{prefix}ForeArm", f"{prefix}Hand"]
-        positions, rotations = motion.transforms(names)
-        shoulder, elbow, radius_end = positions[:, 1], positions[:, 2], positions[:, 3]
+    names = ["Spine1"] + [f"{prefix}{bone}" for prefix in ("Right", "Left") for bone in ("Arm", "ForeArm", "Hand")]
+    positions, rotations = motion.transforms(names)  # both arms in one pass over the skeleton
+    for k, side in enumerate(("right", "left")):
+        shoulder, elbow, radius_end = positions[:, 1 + 3 * k], positions[:, 2 + 3 * k], positions[:, 3 + 3 * k]
         wrist = elbow + 1.5 * (radius_end - elbow)
         arms[side] = _body_frame(rotations[:, 0], shoulder, np.stack([shoulder, elbow, wrist], axis=1), side == "left")
     return arms
@@ -220,10 +229,12 @@ def default_cache_dir() -> Path:
 
 
 def load_arm_motions(database: str | Path, settings: MotionSettings | None = None, *, cache_dir: str | Path | None = None,
-                     subjects: tuple[str, ...] | None = None, progress: bool = True) -> ArmMotions:
+                     subjects: tuple[str, ...] | None = None, progress: bool = True, workers: int | None = None) -> ArmMotions:
     """Every arm motion of a CMU database folder (any layout holding SS_TT.bvh files, or SS_TT.amc
-    beside SS.asf), or of the given subjects ("01", …) only. Cached in cache_dir (default
-    ~/.cache/advplan; "" disables the cache)."""
+    beside SS.asf), or of the given subjects ("01", …) only, parsed on `workers` processes (default:
+    one per core this process may use; the result does not depend on it). A file that cannot be read
+    is skipped with a warning and listed in ArmMotions.skipped; MocapDatabaseError if none can be.
+    Cached in cache_dir (default ~/.cache/advplan; "" disables the cache)."""
     database = Path(database)
     settings = settings or MotionSettings()
     if not database.is_dir():
@@ -239,30 +250,82 @@ def load_arm_motions(database: str | Path, settings: MotionSettings | None = Non
     if cache_dir != "":
         cache = Path(cache_dir or default_cache_dir()) / f"arm_motions_{_cache_key(database, files, settings)}.npz"
         if cache.is_file():
-            return ArmMotions.load(cache)
+            return _warn_if_skipped(database, ArmMotions.load(cache), len(files))
     rates = _trial_frame_rates(database)
     from tqdm.auto import tqdm
 
     out = ArmMotions([], [], [], [], [], [], settings)
-    skeletons: dict[Path, mocap.AsfSkeleton] = {}
-    for trial, path in tqdm(files.items(), desc="motion capture", unit="trial", disable=not progress, leave=False):
+    trials = list(files)
+    tasks = [(files[trial], rates.get(trial), settings) for trial in trials]
+    workers = max(1, min(workers or len(os.sched_getaffinity(0)), len(tasks)))
+    with tqdm(total=len(tasks), desc="motion capture", unit="trial", disable=not progress, leave=False) as bar:
+        # In the files' order whatever the worker count, so the motions (and the cache) are the same.
+        if workers == 1:
+            results = map(_trial_motions, tasks)
+        else:
+            # fork, as PyTorch's DataLoader does on Linux: a script without a __main__ guard still works
+            # (spawn and forkserver import it again in every worker); the workers only parse files.
+            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+            results = pool.map(_trial_motions, tasks, chunksize=max(1, min(16, len(tasks) // (8 * workers))))
+        try:
+            for trial, (motions, error) in zip(trials, results):
+                bar.update()
+                if error is not None:
+                    out.skipped.append(error)
+                    continue
+                source = str(files[trial].relative_to(database))
+                for side, first, rate, points in motions:
+                    out.points.append(points)
+                    out.trials.append(trial)
+                    out.sides.append(side)
+                    out.start_frames.append(first)
+                    out.frame_rates.append(rate)
+                    out.sources.append(source)
+        finally:
+            if workers > 1:
+                pool.shutdown(cancel_futures=True)
+    if len(out.skipped) == len(tasks):
+        raise MocapDatabaseError(f"{database}: none of its {len(tasks)} trial files could be read; the first: {out.skipped[0]}")
+    if cache is not None:
+        out.save(cache)
+    return _warn_if_skipped(database, out, len(tasks))
+
+
+def _warn_if_skipped(database: Path, motions: ArmMotions, trials: int) -> ArmMotions:
+    if motions.skipped:
+        warnings.warn(f"{database}: {len(motions.skipped)} of {trials} trial files could not be read and were skipped "
+                      f"(ArmMotions.skipped lists them); the first: {motions.skipped[0]}", stacklevel=3)
+    return motions
+
+
+class MocapDatabaseError(ValueError):
+    """No trial of a motion capture database could be read."""
+
+
+#: A worker's skeletons, by ASF path: a subject's trials share one.
+_SKELETONS: dict[Path, mocap.AsfSkeleton] = {}
+
+
+def _trial_motions(task: tuple[Path, float | None, MotionSettings]) -> tuple[list[tuple[str, int, float, np.ndarray]], str | None]:
+    """One trial file → its motions (side, first frame, frame rate, states), or the reason it cannot
+    be read ("path: why"). Runs in a worker process: returns the motions only, never the frames."""
+    path, index_rate, settings = task
+    try:
         if path.suffix == ".amc":
             asf = _asf_for(path)
-            skeleton = skeletons.get(asf) or skeletons.setdefault(asf, mocap.read_asf(asf))
-            arms = amc_arms(skeleton, mocap.read_amc(path, skeleton))
-            rate = rates.get(trial, settings.default_frame_rate_hz)
+            if asf not in _SKELETONS:
+                _SKELETONS[asf] = mocap.read_asf(asf)
+            arms = amc_arms(_SKELETONS[asf], mocap.read_amc(path, _SKELETONS[asf]))
+            rate = index_rate or settings.default_frame_rate_hz
         else:
             bvh = mocap.read_bvh(path)
             arms = bvh_arms(bvh)
-            rate = rates.get(trial, 1.0 / bvh.frame_time if bvh.frame_time > 0 else settings.default_frame_rate_hz)
-        for side, points in arms.items():
-            for first, last in split_by_speed(points, rate, settings):
-                out.points.append(sample_states(points, first, last, rate, settings.state_rate_hz))
-                out.trials.append(trial)
-                out.sides.append(side)
-                out.start_frames.append(first)
-                out.frame_rates.append(rate)
-                out.sources.append(str(path.relative_to(database)))
-    if cache is not None:
-        out.save(cache)
-    return out
+            rate = index_rate or (1.0 / bvh.frame_time if bvh.frame_time > 0 else settings.default_frame_rate_hz)
+    except Exception as error:  # noqa: BLE001 — whatever a bad file raises, the other trials go on (and all failing is an error)
+        message = str(error)
+        return [], message if message.startswith(str(path)) else f"{path}: {type(error).__name__}: {message}"
+    motions = []
+    for side, points in arms.items():
+        for first, last in split_by_speed(points, rate, settings):
+            motions.append((side, first, rate, sample_states(points, first, last, rate, settings.state_rate_hz)))
+    return motions, None

@@ -135,8 +135,35 @@ def test_a_bad_file_in_the_database_names_file_and_line(tmp_path: Path, shared_d
     text = (shared_data / "cmu-mocap" / "bvh" / "09" / "09_06.bvh").read_text().splitlines()
     text[200] = text[200].replace(" ", " nan ", 1)
     (tmp_path / "09" / "09_06.bvh").write_text("\n".join(text) + "\n")
-    with pytest.raises(mocap.MocapError, match=r"09_06\.bvh:201: "):
+    # The only trial cannot be read: an error, naming the file and the line.
+    with pytest.raises(H.MocapDatabaseError, match=r"none of its 1 trial files could be read; the first: .*09_06\.bvh:201: "):
         H.load_arm_motions(tmp_path, cache_dir="", progress=False)
+
+
+def test_a_corrupt_trial_among_good_ones_is_reported_and_skipped(tmp_path: Path, shared_data: Path) -> None:
+    """A database with a truncated file and one that is not text: the good trials load (the same
+    motions on one process or two), the bad ones are listed with their file and line and warned of."""
+    database = tmp_path / "db"
+    (database / "06").mkdir(parents=True)
+    for trial in ("06_02", "06_03", "06_05"):
+        shutil.copy(shared_data / "cmu-mocap" / "bvh" / "06" / f"{trial}.bvh", database / "06")
+    text = (database / "06" / "06_03.bvh").read_text()
+    (database / "06" / "06_03.bvh").write_text(text[: len(text) // 2].rsplit("\n", 1)[0] + "\n")
+    (database / "06" / "06_04.bvh").write_bytes(b"HIERARCHY\n\xff\xfe")
+    loaded = {}
+    for workers in (1, 2):
+        with pytest.warns(UserWarning, match="2 of 4 trial files could not be read and were skipped"):
+            loaded[workers] = H.load_arm_motions(database, cache_dir="", progress=False, workers=workers)
+    one, two = loaded[1], loaded[2]
+    assert set(one.trials) == {"06_02", "06_05"}
+    assert len(one.skipped) == 2
+    assert "06_03.bvh:" in one.skipped[0] and "truncated" in one.skipped[0]
+    assert "06_04.bvh:2: not a BVH text file" in one.skipped[1]
+    assert one.trials == two.trials and one.skipped == two.skipped
+    assert all(np.array_equal(a, b) for a, b in zip(one.points, two.points))
+    for _ in range(2):  # built, then read from the cache: the list and the warning survive it
+        with pytest.warns(UserWarning, match="2 of 4 trial files"):
+            assert H.load_arm_motions(database, cache_dir=tmp_path / "cache", progress=False).skipped == one.skipped
 
 
 def test_retargeting_reaches_the_scaled_elbow_and_wrist(shared_data: Path, tmp_path: Path) -> None:
@@ -214,9 +241,19 @@ def test_quick_human_run(shared_data: Path, tmp_path: Path) -> None:
         assert 0 <= record["rmse_elbow_m"] < 1 and 0 <= record["rmse_hand_m"] < 1
     assert results["baselines"]["straight_line"]["rmse_elbow_m"] >= 0
     assert results["test_queries"] > 0 and results["training_queries"] > 0
-    for name in ("results.md", "rmse.png", "motions.png", "iteration_001/weights.safetensors", "iteration_001/test_paths.npz"):
+    for name in ("results.md", "rmse.png", "motions.png", "iteration_001/weights.safetensors", "iteration_001/test_paths.npz",
+                 "posture.safetensors"):
         assert (out / name).is_file(), name
     assert "iteration 1" in (out / "results.md").read_text()
+    # Hand goals: the posture network's choice is a baseline, and its goal costs steer iteration 1.
+    assert results["baselines"]["posture_network"]["swivel_error_deg"] >= 0 and 0 <= results["posture_val_auc"] <= 1
+    model, metadata = D.load_discriminator(out / "posture.safetensors")
+    assert float(metadata["val_auc"]) == pytest.approx(results["posture_val_auc"])
+    experiment = X.HumanExperiment(X.HumanSettings.quick(), shared_data / "cmu-mocap", out)
+    goals = experiment.hand_goal_set(experiment.arm.link_positions(np.full(7, 0.3), ["wrist"])[0], seed=1)
+    query = X.Query(np.zeros(7), goals)
+    costs = experiment.posture_goal_costs(model)(query)
+    assert costs.shape == (len(goals),) and np.isfinite(costs).all() and (costs >= 0).all() and np.ptp(costs) > 0
 
 
 def test_perturbed_fakes_stay_within_the_limits_and_join_start_and_goal(shared_data: Path, tmp_path: Path) -> None:

@@ -324,3 +324,27 @@ def test_goal_connect_reaches_the_goal_in_fewer_iterations() -> None:
         assert result.status == advplan.PlanStatus.exact
         iterations[connect] = result.stats.iterations
     assert iterations[True] * 3 < iterations[False], iterations
+
+
+def test_goal_costs_weigh_which_goal_is_reached(maze) -> None:
+    """Two goals of the maze: the planner goes to the nearer one, unless its terminal cost outweighs
+    the detour; the reported cost is the path's plus the goal's; bad goal costs are refused by name."""
+    world, start, goal = maze
+    other = np.array([1.0, 9.0])  # the maze's free top-left corner, far from the goal
+    goals = np.array([goal, other])
+    settings = advplan.RrtStarSettings(max_iterations=3000, range=1.0, resolution=0.05, seed=2)
+    free = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goals))
+    assert free.goal_index in (0, 1)
+    expensive = free.goal_index
+    weighed = advplan.RrtStar(settings).solve(advplan.PlanningProblem(
+        world, start, goals, goal_costs=np.where(np.arange(2) == expensive, 100.0, 0.25)))
+    problem = advplan.PlanningProblem(world, start, goals)
+    check_path(world, problem, weighed, 0.05)
+    assert weighed.goal_index == 1 - expensive
+    assert weighed.cost == pytest.approx(advplan.JointPathLength(2).evaluate_path(weighed.path) + 0.25, rel=1e-9)
+    with pytest.raises(ValueError, match=r"goal_costs: expected shape \(2,\), got \(3,\)"):
+        advplan.PlanningProblem(world, start, goals, goal_costs=np.zeros(3))
+    with pytest.raises(ValueError, match=r"goal_costs\[1\] = -1.0+: terminal costs must be finite and ≥ 0"):
+        advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goals, goal_costs=np.array([0.0, -1.0])))
+    with pytest.raises(ValueError, match="goal_costs are not supported by the OMPL baseline"):
+        advplan.ompl_plan(advplan.PlanningProblem(world, start, goals, goal_costs=np.zeros(2)), settings)

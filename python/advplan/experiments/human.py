@@ -461,7 +461,7 @@ class HumanExperiment:
         iterations = loop.run(resume=resume)
         summary = {
             "settings": dataclasses.asdict(s), "version": advplan.__version__, "database": str(self.database),
-            "motions": len(motions), "trials": len(set(motions.trials)),
+            "motions": len(motions), "trials": len(set(motions.trials)), "skipped_trials": motions.skipped,
             "training_motions": len(train), "test_motions": len(test), "training_queries": len(train_queries),
             "test_queries": len(test_queries), "demonstration_samples": len(loop.real),
             "goal_mode": s.goal, "test_subjects": sorted(unseen), "posture_val_auc": posture_auc,
@@ -657,6 +657,11 @@ def table(summary: dict[str, Any]) -> str:
     lines.append(f"{summary['motions']} motions from {summary['trials']} trials; {summary['training_motions']} training motions "
                  f"({summary['demonstration_samples']} demonstration samples with prefixes), {summary['training_queries']} "
                  f"training queries, {summary['test_queries']} test queries; wall time {summary['wall_time_s']:.0f} s.")
+    if summary.get("skipped_trials"):
+        lines.append(f"{len(summary['skipped_trials'])} trial files could not be read and were skipped (results.json "
+                     "lists them).")
+    if summary.get("posture_val_auc") is not None:
+        lines.append(f"Posture network: validation AUC {summary['posture_val_auc']:.2f}.")
     if "stages" in summary:
         lines.append("Stages: " + ", ".join(f"{k} {v:.1f}" for k, v in summary["stages"].items()) + ".")
     per_iteration = [f"{r['iteration']}: plan {r['plan_seconds']:.0f} s" + (f", train {r['train_seconds']:.0f} s" if "train_seconds" in r else "")
@@ -709,6 +714,8 @@ def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds:
     per_seed = [{**s["baselines"], "naive": naive_figures(s["iterations"][0])} for s in summaries]
     study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
              "database": str(database), "motions": first["motions"], "trials": first["trials"],
+             "skipped_trials": first.get("skipped_trials", []),
+             **posture_auc_over_seeds(summaries),
              **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
              "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
              "kernels": D.kernel_report(), "wall_time_s": wall_time_s,
@@ -719,6 +726,12 @@ def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds:
     write_text(out / "results.md", table(study))
     plot_rmse(study, out / "rmse.png")
     return study
+
+
+def posture_auc_over_seeds(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """The posture network's validation AUC: mean over the seeds, and per seed."""
+    values = [s["posture_val_auc"] for s in summaries if s.get("posture_val_auc") is not None]
+    return {"posture_val_auc": float(np.mean(values)), "posture_val_auc_per_seed": values} if values else {}
 
 
 def plot_rmse(summary: dict[str, Any], out: Path) -> None:
