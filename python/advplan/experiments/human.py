@@ -303,17 +303,20 @@ class HumanExperiment:
         return ends[:, 2], swivel_angle(ends)
 
     # ---- the posture network ----
-    def posture_network(self, demonstrations: list[np.ndarray], queries: list[Query], path: Path) -> tuple[D.Discriminator, float]:
-        """The network behind the goal costs (posture_weight), trained once before the loop: the
-        postures people end in — every training motion's start and end (scaled key points) — against
-        every posture the training queries' goal sets offer, with the query's start. It learns where,
-        for a wrist goal and a start, people put the elbow, against the uniform spread of the goal set.
+    def posture_network(self, retargeted: Retargeted, path: Path) -> tuple[D.Discriminator, float]:
+        """The network behind the goal costs (posture_weight), trained once before the loop on the
+        training queries: the posture each person ended in (the start's and the human goal
+        configuration's elbow and wrist) against every posture the query's goal set offers (with the
+        same start). It learns where, for a wrist goal and a start, people put the elbow, against the
+        uniform spread of the goal set. (Positives from the queries alone, not every demonstration:
+        swivel error 12.8° / 10.9° against 14.0° / 12.1° on the validation split, seeds 0 and 1.)
         Written to `path` (and read from there when a run resumes). Returns it and its validation AUC."""
         if path.is_file():
             model, metadata = D.load_discriminator(path)
             return model, float(metadata.get("val_auc", "nan"))
-        real = posture_features(np.array([[d[0], d[-1]] for d in demonstrations]))
-        fake = np.concatenate([self.goal_postures(q) for q in queries])
+        real = np.concatenate([self.goal_postures(Query(q.start, goal[None])) for q, goal in
+                               zip(retargeted.queries, retargeted.human_goals, strict=True)])
+        fake = np.concatenate([self.goal_postures(q) for q in retargeted.queries])
         model, history = D.train_discriminator(real, fake, self.settings.posture_training)
         auc = float(history[-1].get("val_auc", float("nan")))
         D.export_discriminator(model, path, key_links=KEY_LINKS, notes={"val_auc": repr(auc)})
@@ -392,7 +395,8 @@ class HumanExperiment:
         query_pool = np.arange(len(train))
         if s.max_training_queries is not None and len(train) > s.max_training_queries:
             query_pool = np.sort(rng.choice(len(train), s.max_training_queries, replace=False))
-        train_queries = self.queries(train.select(query_pool), s.seed).queries
+        retargeted_training = self.queries(train.select(query_pool), s.seed)
+        train_queries = retargeted_training.queries
         retargeted = self.queries(test, s.seed + 100_000)
         test_queries = retargeted.queries
         test_humans = [self.scaled(test.points[i]) for i in retargeted.kept]
@@ -422,8 +426,7 @@ class HumanExperiment:
         goal_costs, posture_auc = None, None
         if s.goal == "hand" and s.posture_weight > 0:
             t = time.perf_counter()
-            model, posture_auc = self.posture_network([self.scaled(p) for p in train.points], train_queries,
-                                                      self.run_dir / "posture.safetensors")
+            model, posture_auc = self.posture_network(retargeted_training, self.run_dir / "posture.safetensors")
             goal_costs = self.posture_goal_costs(model)
             stages["posture_network_s"] = time.perf_counter() - t
         baselines = grouped(lambda ix: self.baselines([test_humans[i] for i in ix], [test_queries[i] for i in ix],
