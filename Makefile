@@ -12,6 +12,8 @@ DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen
                     nbformat nbclient ipykernel "ray>=2.9" atheris "viser>=1.0,<2" "selenium>=4.10"
 
 MOCAP ?= ../shared/data/cmu-mocap
+# The subjects the human study holds out whole (chosen before the study was run; none of their trials is trained on).
+TEST_SUBJECTS ?= 06,09
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
@@ -36,7 +38,7 @@ sphere-ablation: setup
 # The committed motion capture results: hand goals, 3 seeds × 10 iterations → runs/human
 # (MOCAP= the CMU database folder; resumes).
 human: setup
-	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --out runs/human --resume
+	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --out runs/human --resume
 
 # The viewer's test drives Debian's headless Chromium (tools/ensure-system-deps.sh browser).
 # Executes every notebook in place, so that each is committed with its outputs.

@@ -102,10 +102,11 @@ class HumanSettings:
     edge_step: float = 0.0
     #: Hand mode: from iteration 1 on, a goal of the set costs posture_weight · −log P(x), P a second
     #: network's probability that the posture x (the start's and this goal's elbow and wrist) is a
-    #: person's (posture_network); 0: off. 3 chosen on a validation split of the training trials
-    #: (validation=True, seeds 0 and 1; picking the goal by straight-line length + weight · −log P):
-    #: swivel error at the goal 28.7° / 21.4° with weight 0 (the nearest goal), 14.0° / 11.6° with 1,
-    #: 13.6° / 11.4° with 3, 13.9° / 11.9° with 10.
+    #: person's (posture_network); 0: off. Chosen on a validation split of the training trials
+    #: (validation=True, seeds 0 and 1; the goal picked by joint distance + weight · −log P):
+    #: swivel error at the goal 28.7° / 21.4° with weight 0 (the nearest goal), 14.3° / 12.1° with
+    #: 0.3, 12.9° / 10.7° with 1, 12.7° / 11.5° with 3, 12.4° / 11.6° with 10; 3 in the planner
+    #: (whose path costs, with D's term, differ more between goals than the joint distance does).
     posture_weight: float = 3.0
     posture_training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(
         epochs=300, architecture=POSTURE_ARCHITECTURE, progress=False))
