@@ -753,7 +753,8 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
               ("swivel_error_deg", "swivel error at the goal (°)", None))
     figure, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     styles = {"straight_line": ("0.5", ":"), "elbow_low": ("tab:orange", "-."),
-              "nearest_demonstrations": ("tab:purple", (0, (5, 1))), "oracle": ("tab:green", "--")}
+              "nearest_demonstrations": ("tab:purple", (0, (5, 1))), "posture_network": ("tab:brown", (0, (1, 1))),
+              "oracle": ("tab:green", "--")}
     for axis, (key, label, paper) in zip(axes, panels):
         # A study's records carry the sd over its seeds: drawn as error bars.
         axis.errorbar(its, [r[key] for r in records], yerr=[r.get(sd_name(key), 0.0) for r in records], fmt="o-",
