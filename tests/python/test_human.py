@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -299,3 +300,44 @@ def test_a_study_over_seeds_gives_mean_and_sd_and_each_seed_its_own_split(shared
     again = X.run_study(settings, shared_data / "cmu-mocap", tmp_path / "study", [0, 1], resume=True, progress=False,
                         cache_dir=tmp_path)
     assert again["iterations"] == study["iterations"]
+
+
+def test_the_posture_network_learns_a_posture_rule_from_examples(shared_data: Path, tmp_path: Path) -> None:
+    """People of a made-up kind always end with the elbow at the swivel angle nearest +60° that the
+    arm can take. Trained on such examples against the goal sets, the network's goal costs must pick
+    that posture for wrist goals it has not seen, where the nearest goal in joint space rarely is it."""
+    settings = dataclasses.replace(X.HumanSettings.quick(), posture_training=dataclasses.replace(
+        X.HumanSettings().posture_training, epochs=150))
+    experiment = X.HumanExperiment(settings, shared_data / "cmu-mocap", tmp_path / "run")
+    arm, rng = experiment.arm, np.random.default_rng(4)
+
+    def made_up_people(count: int, seed: int) -> X.Retargeted:
+        queries, goals = [], []
+        while len(queries) < count:
+            start = rng.uniform(arm.lower_limits, arm.upper_limits) * np.r_[np.ones(4), np.zeros(3)]
+            wrist = arm.link_positions(rng.uniform(arm.lower_limits, arm.upper_limits) * np.r_[np.ones(4), np.zeros(3)],
+                                       ["wrist"])[0]
+            goal_set = experiment.hand_goal_set(wrist, seed + len(queries))
+            if len(goal_set) < 4 or not experiment.world.is_valid(start):
+                continue
+            swivel = X.swivel_angle(np.stack([arm.link_positions(g, X.KEY_LINKS) for g in goal_set]))
+            queries.append(X.Query(start, goal_set))
+            goals.append(goal_set[np.argmin(np.abs(X.wrap_angle(swivel - np.radians(60))))])
+        return X.Retargeted(queries, list(range(count)), goals)
+
+    model, auc = experiment.posture_network(made_up_people(120, 0), tmp_path / "posture.safetensors")
+    assert auc > 0.6  # the chosen posture is also among its set's: real and fake overlap by construction
+    costs = experiment.posture_goal_costs(model)
+    unseen = made_up_people(30, 10_000)
+
+    def swivel_error(goal: np.ndarray, rule: np.ndarray) -> float:
+        points = np.stack([arm.link_positions(q, X.KEY_LINKS) for q in (goal, rule)])
+        return float(np.degrees(np.abs(X.wrap_angle(np.diff(X.swivel_angle(points)))[0])))
+
+    # Within one step of the goal set's grid (22.5°) of the rule's posture:
+    picked = [swivel_error(q.goals[np.argmin(costs(q))], g) <= 23 for q, g in zip(unseen.queries, unseen.human_goals)]
+    nearest = [swivel_error(X.nearest_goal(q), g) <= 23 for q, g in zip(unseen.queries, unseen.human_goals)]
+    assert np.mean(picked) >= 0.7 and np.mean(nearest) <= 0.4, (np.mean(picked), np.mean(nearest))
+    # Read back from its file when a run resumes: the same network.
+    again, _ = experiment.posture_network(unseen, tmp_path / "posture.safetensors")
+    np.testing.assert_array_equal(costs(unseen.queries[0]), experiment.posture_goal_costs(again)(unseen.queries[0]))
