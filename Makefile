@@ -38,7 +38,7 @@ sphere-ablation: setup
 # The committed motion capture results: hand goals, 3 seeds × 10 iterations → runs/human
 # (MOCAP= the CMU database folder; resumes).
 human: setup
-	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --out runs/human --resume
+	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --goal both --out runs/human --resume
 
 # The viewer's test drives Debian's headless Chromium (tools/ensure-system-deps.sh browser).
 # Executes every notebook in place, so that each is committed with its outputs.

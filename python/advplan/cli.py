@@ -28,9 +28,10 @@ def main(argv: list[str] | None = None) -> int:
     human = commands.add_parser("human", help="human-like arm motion from CMU motion capture (Virga et al., Section IV-B)")
     human.add_argument("--data", required=True, help="the CMU database folder (SS_TT.bvh, or SS_TT.amc beside SS.asf)")
     _add_run_arguments(human, default_iterations=10, quick="one subject, a few queries, small budgets (tests, CI)")
-    human.add_argument("--goal", choices=("hand", "configuration"), default=None,
+    human.add_argument("--goal", choices=("hand", "configuration", "both"), default=None,
                        help="hand (default, the paper's): the final wrist position as a goal set over the elbow's swivel; "
-                            "configuration: the human's own final configuration")
+                            "configuration: the human's own final configuration; both: hand in --out, then configuration "
+                            "in --out/configuration, its table added to --out's results (results.json's modes)")
     human.add_argument("--test-subjects", metavar="SS,SS", default=None,
                        help="subjects whose motions are test motions only, reported apart (e.g. 06,09)")
     view = commands.add_parser("view", help="a run folder in the browser: the arm, the sphere, demonstrations, each iteration's plans")
@@ -101,19 +102,27 @@ def _experiment(args: argparse.Namespace) -> int:
     seeds = list(range(args.seed, args.seed + args.seeds))
     if args.command == "sphere":
         return _sphere(args, settings, seeds)
-    if args.goal is not None:
-        settings.goal = args.goal
+    modes = ("hand", "configuration") if args.goal == "both" else (args.goal or settings.goal,)
     if args.test_subjects is not None:
         subjects = tuple(s.strip() for s in args.test_subjects.split(",") if s.strip())
         if not subjects or not all(s.isdigit() for s in subjects):
             raise SystemExit(f"advplan human: --test-subjects takes subject numbers separated by commas, got {args.test_subjects!r}")
         settings.test_subjects = subjects
-    if len(seeds) == 1:
-        summary = Experiment(dataclasses.replace(settings, seed=seeds[0]), *inputs, args.out).run(
-            resume=args.resume, ray_address=args.ray)
-    else:
-        summary = run_study(settings, *inputs, args.out, seeds, resume=args.resume, ray_address=args.ray)
-        figures = "rmse.png, and one run folder per seed (seed_<s>/: motions.png)"
+    summaries = {}
+    for mode in modes:
+        out = Path(args.out) / ("configuration" if len(modes) > 1 and mode == "configuration" else "")
+        one = dataclasses.replace(settings, goal=mode)
+        if len(seeds) == 1:
+            summaries[mode] = Experiment(dataclasses.replace(one, seed=seeds[0]), *inputs, out).run(
+                resume=args.resume, ray_address=args.ray)
+        else:
+            summaries[mode] = run_study(one, *inputs, out, seeds, resume=args.resume, ray_address=args.ray)
+            figures = "rmse.png, and one run folder per seed (seed_<s>/: motions.png)"
+    if len(modes) > 1:
+        from advplan.experiments.human import write_modes
+
+        write_modes(Path(args.out), summaries)
+    summary = summaries[modes[0]]
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
     return 0

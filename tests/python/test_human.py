@@ -235,8 +235,14 @@ def test_quick_human_run(shared_data: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
     subprocess.run([sys.executable, "-m", "advplan.cli", "human", "--quick", "--data", str(shared_data / "cmu-mocap"),
-                    "--out", str(out)], check=True, capture_output=True, text=True, timeout=300, env=env)
+                    "--out", str(out), "--goal", "both"], check=True, capture_output=True, text=True, timeout=300, env=env)
     results = json.loads((out / "results.json").read_text())
+    # Both goal modes: hand at the top level, configuration in its own folder, both under "modes".
+    assert results["goal_mode"] == "hand" and set(results["modes"]) == {"hand", "configuration"}
+    assert results["modes"]["configuration"] == json.loads((out / "configuration" / "results.json").read_text())
+    assert results["modes"]["configuration"]["goal_mode"] == "configuration"
+    assert "posture_network" not in results["modes"]["configuration"]["baselines"]
+    assert (out / "results.md").read_text().count("Goal mode:") == 2
     assert [r["iteration"] for r in results["iterations"]] == [0, 1]
     for record in results["iterations"]:
         assert 0 <= record["rmse_elbow_m"] < 1 and 0 <= record["rmse_hand_m"] < 1

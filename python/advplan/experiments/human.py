@@ -732,6 +732,14 @@ def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds:
     return study
 
 
+def write_modes(out: Path, summaries: dict[str, dict[str, Any]]) -> None:
+    """Both goal modes' results in out/ (the first mode's run or study): results.json gains
+    modes = {mode: summary} (its own top level stays the first mode's), results.md every mode's table."""
+    first, *others = summaries
+    write_json(out / "results.json", {**summaries[first], "modes": summaries})
+    write_text(out / "results.md", "\n".join(table(summaries[mode]) for mode in (first, *others)))
+
+
 def posture_auc_over_seeds(summaries: list[dict[str, Any]]) -> dict[str, Any]:
     """The posture network's validation AUC: mean over the seeds, and per seed."""
     values = [s["posture_val_auc"] for s in summaries if s.get("posture_val_auc") is not None]
