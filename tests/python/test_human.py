@@ -347,3 +347,21 @@ def test_the_posture_network_learns_a_posture_rule_from_examples(shared_data: Pa
     # Read back from its file when a run resumes: the same network.
     again, _ = experiment.posture_network(unseen, tmp_path / "posture.safetensors")
     np.testing.assert_array_equal(costs(unseen.queries[0]), experiment.posture_goal_costs(again)(unseen.queries[0]))
+
+
+def test_baselines_are_kept_per_method_with_their_test_groups_inside() -> None:
+    """Runs list a baseline's figures per test group inside the method (as an iteration's record does),
+    so that the group tables show the baselines; runs written the other way round are read the same."""
+    figures = {"rmse_elbow_m": 0.05, "swivel_error_deg": 20.0}
+    old = {"straight_line": figures, "heldout_trials": {"straight_line": {**figures, "swivel_error_deg": 25.0}},
+           "unseen_subjects": {"straight_line": {**figures, "swivel_error_deg": 15.0}}}
+    new = X.by_method(old)
+    assert new == {"straight_line": {**figures, "heldout_trials": {**figures, "swivel_error_deg": 25.0},
+                                     "unseen_subjects": {**figures, "swivel_error_deg": 15.0}}}
+    assert X.by_method(new) == new
+    summary = {"iterations": [{"iteration": 0, "plan_seconds": 1.0}], "baselines": new, "settings": {"normalisation": "none"}, "motions": 1,
+               "trials": 1, "training_motions": 1, "demonstration_samples": 1, "training_queries": 1, "test_queries": 2,
+               "wall_time_s": 1.0, "test_groups": {"all": 2, "heldout_trials": 1, "unseen_subjects": 1}, "test_subjects": ["06"]}
+    text = X.table(summary)
+    assert text.count("| straight joint line (to the nearest goal) | 0.050") == 3
+    assert "| 25.0 |" in text and "| 15.0 |" in text

@@ -430,8 +430,9 @@ class HumanExperiment:
             model, posture_auc = self.posture_network(retargeted_training, self.run_dir / "posture.safetensors")
             goal_costs = self.posture_goal_costs(model)
             stages["posture_network_s"] = time.perf_counter() - t
-        baselines = grouped(lambda ix: self.baselines([test_humans[i] for i in ix], [test_queries[i] for i in ix],
-                                                      [retargeted.human_goals[i] for i in ix], demonstrated, goal_costs))
+        baselines = by_method(grouped(lambda ix: self.baselines(
+            [test_humans[i] for i in ix], [test_queries[i] for i in ix], [retargeted.human_goals[i] for i in ix],
+            demonstrated, goal_costs)))
         # The test motions as D sees demonstrations (redrawn like them), for its held-out AUC.
         test_encodings = [self.encoder.encode_key_points(self.sparse(h)) for h in test_humans]
 
@@ -697,7 +698,6 @@ def run_study(settings: HumanSettings, database: str | Path, out: str | Path, se
     out = Path(out)
     if not seeds:
         raise ValueError("run_study: needs at least one seed")
-    wall = time.perf_counter()
     summaries = []
     for seed in seeds:
         one = dataclasses.replace(settings, seed=seed)
@@ -707,22 +707,23 @@ def run_study(settings: HumanSettings, database: str | Path, out: str | Path, se
         else:
             summaries.append(HumanExperiment(one, database, run_dir, cache_dir).run(resume=resume, progress=progress,
                                                                                     ray_address=ray_address))
-    return write_study(settings, database, out, seeds, summaries, time.perf_counter() - wall)
+    return write_study(settings, database, out, seeds, summaries)
 
 
-def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds: list[int], summaries: list[dict[str, Any]],
-                wall_time_s: float) -> dict[str, Any]:
-    """run_study's summary of its runs' results (one per seed): out/results.json, results.md, rmse.png."""
+def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds: list[int],
+                summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """run_study's summary of its runs' results (one per seed): out/results.json, results.md, rmse.png.
+    Its wall time is the runs' own, summed (a study resumed from finished runs costs what they cost)."""
     first = summaries[0]
     # Naive RRT* from each run's iteration 0 (runs written before baselines listed it have it there too).
-    per_seed = [{**s["baselines"], "naive": naive_figures(s["iterations"][0])} for s in summaries]
+    per_seed = [{**by_method(s["baselines"]), "naive": naive_figures(s["iterations"][0])} for s in summaries]
     study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
              "database": str(database), "motions": first["motions"], "trials": first["trials"],
              "skipped_trials": first.get("skipped_trials", []),
              **posture_auc_over_seeds(summaries),
              **{count: [s[count] for s in summaries] for count in STUDY_COUNTS},
              "goal_mode": settings.goal, "test_subjects": first["test_subjects"], "test_groups": first["test_groups"],
-             "kernels": D.kernel_report(), "wall_time_s": wall_time_s,
+             "kernels": D.kernel_report(), "wall_time_s": float(sum(s["wall_time_s"] for s in summaries)),
              "baselines": {name: mean_and_sd([baselines[name] for baselines in per_seed], STUDY_FIGURES, TEST_GROUPS)
                            for name in per_seed[0]},
              "iterations": aggregate([s["iterations"] for s in summaries], STUDY_FIGURES, TEST_GROUPS)}
@@ -730,6 +731,15 @@ def write_study(settings: HumanSettings, database: str | Path, out: Path, seeds:
     write_text(out / "results.md", table(study))
     plot_rmse(study, out / "rmse.png")
     return study
+
+
+def by_method(baselines: dict[str, Any]) -> dict[str, Any]:
+    """Baselines as {method: {figures…, group: figures}}, the test groups inside each method as in an
+    iteration's record, from what `grouped` gives ({method: figures, group: {method: figures}}; how
+    runs before this were written)."""
+    groups = {g: baselines[g] for g in TEST_GROUPS if g in baselines}
+    return {name: {**figures, **{g: groups[g][name] for g in groups if name in groups[g]}}
+            for name, figures in baselines.items() if name not in TEST_GROUPS}
 
 
 def write_modes(out: Path, summaries: dict[str, dict[str, Any]]) -> None:
