@@ -265,7 +265,8 @@ def load_arm_motions(database: str | Path, settings: MotionSettings | None = Non
         else:
             # fork, as PyTorch's DataLoader does on Linux: a script without a __main__ guard still works
             # (spawn and forkserver import it again in every worker); the workers only parse files.
-            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
             results = pool.map(_trial_motions, tasks, chunksize=max(1, min(16, len(tasks) // (8 * workers))))
         try:
             for trial, (motions, error) in zip(trials, results):
