@@ -70,6 +70,7 @@ bench: setup
 	$(PY) benchmarks/neighbour_rules.py --scene panda_primitives
 	$(PY) benchmarks/discriminator.py
 	$(PY) benchmarks/builds.py
+	$(PY) benchmarks/mocap_database.py --single
 
 setup: system-deps $(VENV)/.installed
 

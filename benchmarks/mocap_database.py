@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from _results import write
@@ -68,9 +69,11 @@ def stand_in(root: Path, copies: int) -> int:
 
 
 def load(database: Path, cache: Path, workers: int) -> dict:
+    """One load in a fresh interpreter: its figures, with process_s the whole process (start and imports too)."""
+    start = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", LOAD, str(database), str(cache), str(workers)], check=True,
                          capture_output=True, text=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return {**json.loads(out.stdout.strip().splitlines()[-1]), "process_s": time.perf_counter() - start}
 
 
 def main() -> None:
@@ -94,11 +97,12 @@ def main() -> None:
                    "trials_per_s": files / result["seconds"], "skipped": len(result["skipped"]),
                    "skipped_files": result["skipped"]}
             rows.append(row)
-            print(f"{name:18s} {row['seconds']:7.2f} s  {row['trials_per_s']:7.1f} trials/s  {row['motions']} motions from "
+            print(f"{name:18s} {row['seconds']:7.2f} s ({row['process_s']:.1f} s with the interpreter's start)  {row['trials_per_s']:7.1f} trials/s  {row['motions']} motions from "
                   f"{row['trials']} trials, {row['skipped']} skipped  peak memory {row['peak_rss_mb']:.0f} MB "
                   f"(largest worker {row['peak_worker_rss_mb']:.0f} MB)")
         print("skipped (cold load):", *rows[0]["skipped_files"], sep="\n  ")
         summary = {"trials": files, "cold_s": rows[0]["seconds"], "warm_s": rows[1]["seconds"],
+                   "warm_process_s": rows[1]["process_s"],
                    "cold_trials_per_s": rows[0]["trials_per_s"], "peak_rss_mb": rows[0]["peak_rss_mb"],
                    "peak_worker_rss_mb": rows[0]["peak_worker_rss_mb"], "skipped": rows[0]["skipped"],
                    "targets": {"cold_s": 120, "warm_s": 2}}
