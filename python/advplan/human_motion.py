@@ -257,7 +257,10 @@ def load_arm_motions(database: str | Path, settings: MotionSettings | None = Non
     out = ArmMotions([], [], [], [], [], [], settings)
     trials = list(files)
     tasks = [(files[trial], rates.get(trial), settings) for trial in trials]
-    workers = max(1, min(workers or len(os.sched_getaffinity(0)), len(tasks)))
+    if workers is not None and workers < 1:
+        raise ValueError(f"load_arm_motions: workers must be ≥ 1 (or None: one per core), got {workers}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    workers = min(workers or cores, len(tasks))
     with tqdm(total=len(tasks), desc="motion capture", unit="trial", disable=not progress, leave=False) as bar:
         # In the files' order whatever the worker count, so the motions (and the cache) are the same.
         if workers == 1:
@@ -303,8 +306,8 @@ class MocapDatabaseError(ValueError):
     """No trial of a motion capture database could be read."""
 
 
-#: A worker's skeletons, by ASF path: a subject's trials share one.
-_SKELETONS: dict[Path, mocap.AsfSkeleton] = {}
+#: A worker's skeletons, by ASF file (path, size, modification time): a subject's trials share one.
+_SKELETONS: dict[tuple[Path, int, int], mocap.AsfSkeleton] = {}
 
 
 def _trial_motions(task: tuple[Path, float | None, MotionSettings]) -> tuple[list[tuple[str, int, float, np.ndarray]], str | None]:
@@ -314,9 +317,11 @@ def _trial_motions(task: tuple[Path, float | None, MotionSettings]) -> tuple[lis
     try:
         if path.suffix == ".amc":
             asf = _asf_for(path)
-            if asf not in _SKELETONS:
-                _SKELETONS[asf] = mocap.read_asf(asf)
-            arms = amc_arms(_SKELETONS[asf], mocap.read_amc(path, _SKELETONS[asf]))
+            stat = asf.stat()
+            key = (asf, stat.st_size, stat.st_mtime_ns)
+            if key not in _SKELETONS:
+                _SKELETONS[key] = mocap.read_asf(asf)
+            arms = amc_arms(_SKELETONS[key], mocap.read_amc(path, _SKELETONS[key]))
             rate = index_rate or settings.default_frame_rate_hz
         else:
             bvh = mocap.read_bvh(path)

@@ -162,6 +162,8 @@ def test_a_corrupt_trial_among_good_ones_is_reported_and_skipped(tmp_path: Path,
     assert "06_04.bvh:2: not a BVH text file" in one.skipped[1]
     assert one.trials == two.trials and one.skipped == two.skipped
     assert all(np.array_equal(a, b) for a, b in zip(one.points, two.points))
+    with pytest.raises(ValueError, match="workers must be ≥ 1"):
+        H.load_arm_motions(database, cache_dir="", progress=False, workers=0)
     for _ in range(2):  # built, then read from the cache: the list and the warning survive it
         with pytest.warns(UserWarning, match="2 of 4 trial files"):
             assert H.load_arm_motions(database, cache_dir=tmp_path / "cache", progress=False).skipped == one.skipped
