@@ -108,6 +108,8 @@ class HumanSettings:
     #: 0.3, 12.9° / 10.7° with 1, 12.7° / 11.5° with 3, 12.4° / 11.6° with 10; 3 in the planner
     #: (whose path costs, with D's term, differ more between goals than the joint distance does).
     posture_weight: float = 3.0
+    #: Its seed is used as it is, not derived from the run seed as D's is (the committed study was
+    #: made so); each run seed still trains it on its own split.
     posture_training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(
         epochs=300, architecture=POSTURE_ARCHITECTURE, progress=False))
     #: Weight 1, not the sphere's 5: with 5 the planner chases a weak early D into detours and the
