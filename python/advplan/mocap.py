@@ -8,7 +8,6 @@ Both formats are in CMU length units: 1 unit = (1 / 0.45) inch = 0.056444 m (CMU
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -226,19 +225,16 @@ def read_bvh(path: str | Path) -> BvhMotion:
     rows = [(number, line) for number, line in enumerate(lines[i + 3:], start=i + 4) if line.strip()]
     if len(rows) != n_frames:
         raise _fail(path, i + 2, f"'Frames: {n_frames}' but the file holds {len(rows)} frame lines (truncated?)")
-    words = [line.split() for _, line in rows]
-    for (number, _), values in zip(rows, words):
+    parsed = []
+    for number, line in rows:
+        try:
+            values = np.array(line.split(), dtype=float)
+        except ValueError as error:
+            raise _fail(path, number, f"not a number: {error}") from error
         if len(values) != width:
             raise _fail(path, number, f"frame has {len(values)} values, the hierarchy has {width} channels")
-    try:  # all frames in one conversion (most of a large file's reading time)
-        frames = np.array(list(chain.from_iterable(words)), dtype=float).reshape(len(rows), width)
-    except ValueError:
-        for (number, _), values in zip(rows, words):  # the line to blame
-            try:
-                np.array(values, dtype=float)
-            except ValueError as error:
-                raise _fail(path, number, f"not a number: {error}") from error
-        raise
+        parsed.append(values)
+    frames = np.array(parsed) if parsed else np.zeros((0, width))
     if not np.isfinite(frames).all():
         k = int(np.argwhere(~np.isfinite(frames))[0, 0])
         raise _fail(path, rows[k][0], "NaN or infinity in a frame")
