@@ -2,9 +2,13 @@
 neighbour check on the motion capture, outside the adversarial loop: for each held-out motion, the
 k training motions whose start and end (elbow and wrist) lie nearest, their paths (resampled to 30
 points by arc length) shifted to the motion's own ends and averaged, against the motion itself;
-and the swivel angle at the goal predicted from the wrist's end position the same way. Nothing here
-is a plan (the predicted paths need not keep the arm's segment lengths): it bounds what any learner
-that sees only start and goal can expect, beside the straight key-point line.
+and the swivel angle at the goal predicted from the wrist's end position the same way; then a
+regression: a small network fitted on the training motions to map the ends to the path (its
+departure from the straight key-point line), with the elbow's end given (configuration goals) or
+not (hand goals: only the wrist's end). RMSE is minimised by the conditional mean, so a well-fitted
+regression estimates the smallest RMSE that anything seeing only start and goal can reach — a
+planner imitating people included. Nothing here is a plan (the predicted paths need not keep the
+arm's segment lengths), beside the straight key-point line.
 
     .venv/bin/python tools/human-predictability.py [--data ../shared/data/cmu-mocap] [--seed 0]
 """
@@ -14,9 +18,60 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import torch
 
 from advplan import human_motion as H
 from advplan.experiments import human as X
+
+
+def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.ndarray:
+    """RMSE (motions, [elbow, wrist]) of the held-out motions b against their paths predicted by an
+    MLP fitted on the training motions a from the start's elbow and wrist and the goal's wrist (and
+    elbow, with elbow_end): the straight key-point line (the elbow held at its start without
+    elbow_end) plus a predicted departure. The epochs are chosen on a fifth of the training motions,
+    then it is refitted on all."""
+    def inputs(x):
+        end = x[:, -1, 1:] if elbow_end else x[:, -1, 2:]
+        return np.concatenate([x[:, 0, 1:].reshape(len(x), -1), end.reshape(len(x), -1)], axis=1)
+
+    def line(x):  # from what the inputs give: the elbow's end only when both ends are given
+        t = np.linspace(0, 1, x.shape[1])[None, :, None, None]
+        end = x[:, -1:, 1:].copy()
+        if not elbow_end:
+            end[:, :, 0] = x[:, :1, 1]
+        return x[:, :1, 1:] + t * (end - x[:, :1, 1:])
+
+    def fit(x, epochs, check=None):
+        torch.manual_seed(seed)
+        features, target = torch.tensor(inputs(x), dtype=torch.float32), torch.tensor(
+            (x[:, :, 1:] - line(x)).reshape(len(x), -1), dtype=torch.float32)
+        model = torch.nn.Sequential(torch.nn.Linear(features.shape[1], 256), torch.nn.ReLU(), torch.nn.Linear(256, 256),
+                                    torch.nn.ReLU(), torch.nn.Linear(256, target.shape[1]))
+        optimiser = torch.optim.Adam(model.parameters(), lr=1e-3, weight_decay=1e-4)
+        generator = torch.Generator().manual_seed(seed)
+        scores = []
+        for _ in range(epochs):
+            for batch in torch.randperm(len(x), generator=generator).split(64):
+                optimiser.zero_grad()
+                torch.nn.functional.mse_loss(model(features[batch]), target[batch]).backward()
+                optimiser.step()
+            if check is not None:
+                scores.append(rms(predict(model, check), check)[:, 0].mean())
+        return model, scores
+
+    def predict(model, x):
+        with torch.no_grad():
+            departure = model(torch.tensor(inputs(x), dtype=torch.float32)).numpy().reshape(len(x), -1, 2, 3)
+        return line(x) + departure
+
+    def rms(predicted, x):
+        return np.sqrt((np.linalg.norm(predicted - x[:, :, 1:], axis=-1) ** 2).mean(axis=1))
+
+    order = np.random.default_rng(seed).permutation(len(a))
+    held = order[: len(a) // 5]
+    _, scores = fit(a[order[len(a) // 5:]], 150, check=a[held])
+    model, _ = fit(a, int(np.argmin(scores)) + 1)
+    return rms(predict(model, b), b)
 
 
 def main() -> None:
@@ -50,6 +105,10 @@ def main() -> None:
         error = rms(shifted.mean(axis=1))
         print(f"{k:2d} nearest motions, ends matched: elbow {error[:, 1].mean():.4f} ({np.median(error[:, 1]):.4f})  "
               f"wrist {error[:, 2].mean():.4f}")
+    for name, elbow_end in (("start and goal (elbow, wrist)", True), ("start, wrist's goal only   ", False)):
+        error = regression(a, b, elbow_end, args.seed)
+        print(f"regression from {name}: elbow {error[:, 0].mean():.4f} ({np.median(error[:, 0]):.4f})  "
+              f"wrist {error[:, 1].mean():.4f}")
     length = np.linalg.norm(np.diff(b[:, :, 2], axis=1), axis=-1).sum(1) / np.linalg.norm(b[:, -1, 2] - b[:, 0, 2], axis=-1)
     print(f"wrist path length / distance: median {np.median(length):.2f}, {np.mean(length > 1.5):.0%} of motions above 1.5")
     swivel_a, swivel_b = X.swivel_angle(a[:, -1]), X.swivel_angle(b[:, -1])

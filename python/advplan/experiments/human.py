@@ -108,22 +108,27 @@ class HumanSettings:
     #: 0.3, 12.9° / 10.7° with 1, 12.7° / 11.5° with 3, 12.4° / 11.6° with 10; 3 in the planner
     #: (whose path costs, with D's term, differ more between goals than the joint distance does).
     posture_weight: float = 3.0
-    #: Its seed is used as it is, not derived from the run seed as D's is (the committed study was
-    #: made so); each run seed still trains it on its own split.
+    #: Its seed is replaced by one derived from the run seed (as D's and the planner's are).
     posture_training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(
         epochs=300, architecture=POSTURE_ARCHITECTURE, progress=False))
     #: Weight 1, not the sphere's 5: with 5 the planner chases a weak early D into detours and the
-    #: RMSE doubles at iteration 1 (README, "Learning to be human").
+    #: RMSE doubles at iteration 1 (README, "Learning to be human"). Every plan (the fakes and the
+    #: evaluated ones) ends with 200 shortcut attempts, each kept only where the whole objective
+    #: (length + D's term + goal cost) goes down: RRT*'s 2,000 iterations leave joint-space zigzags no
+    #: person makes. Chosen on the validation split (seeds 0 and 1, 300 queries, 5 iterations):
+    #: elbow RMSE at iteration 5 0.0789 / 0.0468 m without, 0.0718 / 0.0440 m with (naive 0.0952 /
+    #: 0.0504 → 0.0865 / 0.0472); the swivel error at the goal 14.4° / 12.7° → 14.9° / 13.7°.
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=1.0,
-        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}))
+        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "shortcut_attempts": 200, **LOOP_NEIGHBOURS}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> HumanSettings:
         """One subject, a few queries, small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0,
-                            planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
+                            planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, "shortcut_attempts": 20,
+                                     **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, progress=False))
         return cls(subjects=("06",), max_test_motions=6, max_training_queries=12, evaluate_iterations=(0, 1), loop=loop)
 
@@ -320,7 +325,8 @@ class HumanExperiment:
         real = np.concatenate([self.goal_postures(Query(q.start, goal[None])) for q, goal in
                                zip(retargeted.queries, retargeted.human_goals, strict=True)])
         fake = np.concatenate([self.goal_postures(q) for q in retargeted.queries])
-        model, history = D.train_discriminator(real, fake, self.settings.posture_training)
+        training = dataclasses.replace(self.settings.posture_training, seed=advplan.derive_seed(self.settings.seed, 3) % 2**31)
+        model, history = D.train_discriminator(real, fake, training)
         auc = float(history[-1].get("val_auc", float("nan")))
         D.export_discriminator(model, path, key_links=KEY_LINKS, notes={"val_auc": repr(auc)})
         return model, auc
