@@ -35,7 +35,8 @@ sphere-study: setup
 sphere-ablation: setup
 	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
 
-# The committed motion capture results: hand goals, 3 seeds × 10 iterations → runs/human
+# The committed motion capture results: both goal modes (hand in runs/human, configuration in
+# runs/human/configuration), 3 seeds × 10 iterations each → runs/human
 # (MOCAP= the CMU database folder; resumes).
 human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --goal both --out runs/human --resume
