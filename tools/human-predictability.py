@@ -67,6 +67,7 @@ def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.n
     def rms(predicted, x):
         return np.sqrt((np.linalg.norm(predicted - x[:, :, 1:], axis=-1) ** 2).mean(axis=1))
 
+    torch.set_num_threads(1)  # a thread count splits reductions differently: one seed, one fit
     order = np.random.default_rng(seed).permutation(len(a))
     held = order[: len(a) // 5]
     _, scores = fit(a[order[len(a) // 5:]], 150, check=a[held])
