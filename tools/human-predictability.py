@@ -24,6 +24,17 @@ from advplan import human_motion as H
 from advplan.experiments import human as X
 
 
+def rms(predicted: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """RMSE over the path (motions, points, key points, 3) → (motions, key points), metres."""
+    return np.sqrt((np.linalg.norm(predicted - actual, axis=-1) ** 2).mean(axis=1))
+
+
+def key_point_line(start: np.ndarray, end: np.ndarray, points: int) -> np.ndarray:
+    """Each key point straight from start to end (motions, key points, 3) in `points` steps."""
+    t = np.linspace(0, 1, points)[None, :, None, None]
+    return start[:, None] + t * (end[:, None] - start[:, None])
+
+
 def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.ndarray:
     """RMSE (motions, [elbow, wrist]) of the held-out motions b against their paths predicted by an
     MLP fitted on the training motions a from the start's elbow and wrist and the goal's wrist (and
@@ -35,11 +46,10 @@ def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.n
         return np.concatenate([x[:, 0, 1:].reshape(len(x), -1), end.reshape(len(x), -1)], axis=1)
 
     def line(x):  # from what the inputs give: the elbow's end only when both ends are given
-        t = np.linspace(0, 1, x.shape[1])[None, :, None, None]
-        end = x[:, -1:, 1:].copy()
+        end = x[:, -1, 1:].copy()
         if not elbow_end:
-            end[:, :, 0] = x[:, :1, 1]
-        return x[:, :1, 1:] + t * (end - x[:, :1, 1:])
+            end[:, 0] = x[:, 0, 1]
+        return key_point_line(x[:, 0, 1:], end, x.shape[1])
 
     def fit(x, epochs, check=None):
         torch.manual_seed(seed)
@@ -56,7 +66,7 @@ def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.n
                 torch.nn.functional.mse_loss(model(features[batch]), target[batch]).backward()
                 optimiser.step()
             if check is not None:
-                scores.append(rms(predict(model, check), check)[:, 0].mean())
+                scores.append(rms(predict(model, check), check[:, :, 1:])[:, 0].mean())
         return model, scores
 
     def predict(model, x):
@@ -64,15 +74,12 @@ def regression(a: np.ndarray, b: np.ndarray, elbow_end: bool, seed: int) -> np.n
             departure = model(torch.tensor(inputs(x), dtype=torch.float32)).numpy().reshape(len(x), -1, 2, 3)
         return line(x) + departure
 
-    def rms(predicted, x):
-        return np.sqrt((np.linalg.norm(predicted - x[:, :, 1:], axis=-1) ** 2).mean(axis=1))
-
     torch.set_num_threads(1)  # a thread count splits reductions differently: one seed, one fit
     order = np.random.default_rng(seed).permutation(len(a))
     held = order[: len(a) // 5]
     _, scores = fit(a[order[len(a) // 5:]], 150, check=a[held])
     model, _ = fit(a, int(np.argmin(scores)) + 1)
-    return rms(predict(model, b), b)
+    return rms(predict(model, b), b[:, :, 1:])
 
 
 def main() -> None:
@@ -91,11 +98,8 @@ def main() -> None:
     a, b = resampled(train), resampled(test)
     t = np.linspace(0, 1, 30)[:, None, None]
 
-    def rms(predicted: np.ndarray) -> np.ndarray:  # (motions, key points)
-        return np.sqrt((np.linalg.norm(predicted - b, axis=-1) ** 2).mean(axis=1))
-
     print(f"{len(a)} training, {len(b)} held-out motions (all, retargetable or not); mean (median) RMSE in m")
-    line = rms(b[:, :1] + t[None] * (b[:, -1:] - b[:, :1]))
+    line = rms(key_point_line(b[:, 0], b[:, -1], 30), b)
     print(f"straight key-point line:           elbow {line[:, 1].mean():.4f} ({np.median(line[:, 1]):.4f})  wrist {line[:, 2].mean():.4f}")
     ends = lambda x: np.concatenate([x[:, 0, 1:].reshape(len(x), -1), x[:, -1, 1:].reshape(len(x), -1)], axis=1)
     distance = ((ends(b)[:, None] - ends(a)[None]) ** 2).sum(-1)
@@ -103,7 +107,7 @@ def main() -> None:
         nearest = np.argsort(distance, axis=1)[:, :k]
         shifted = a[nearest] + (1 - t)[None, None] * (b[:, None, :1] - a[nearest][:, :, :1]) \
             + t[None, None] * (b[:, None, -1:] - a[nearest][:, :, -1:])
-        error = rms(shifted.mean(axis=1))
+        error = rms(shifted.mean(axis=1), b)
         print(f"{k:2d} nearest motions, ends matched: elbow {error[:, 1].mean():.4f} ({np.median(error[:, 1]):.4f})  "
               f"wrist {error[:, 2].mean():.4f}")
     for name, elbow_end in (("start and goal (elbow, wrist)", True), ("start, wrist's goal only   ", False)):
