@@ -17,7 +17,7 @@ TEST_SUBJECTS ?= 06,09
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
-.PHONY: demo sphere-study sphere-ablation human notebooks test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
+.PHONY: demo sphere-study sphere-ablation human-ablation human notebooks test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
 # The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 2 min), into
 # runs/sphere (resumes an interrupted run; delete runs/sphere to start over). Each iteration
@@ -40,6 +40,11 @@ sphere-ablation: setup
 # (MOCAP= the CMU database folder; resumes).
 human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --goal both --out runs/human --resume
+
+# The human ablation (README, "Learning to be human"): each remedy of the loop added to the defaults, on the
+# validation split, 3 seeds × 5 iterations → runs/human-ablation (≈ 100 min).
+human-ablation: setup
+	$(VENV)/bin/advplan human --ablation --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --out runs/human-ablation --resume
 
 # The viewer's test drives Debian's headless Chromium (tools/ensure-system-deps.sh browser).
 # Executes every notebook in place, so that each is committed with its outputs.

@@ -34,6 +34,9 @@ def main(argv: list[str] | None = None) -> int:
                             "in --out/configuration, its table added to --out's results (results.json's modes)")
     human.add_argument("--test-subjects", metavar="SS,SS", default=None,
                        help="subjects whose motions are test motions only, reported apart (e.g. 06,09)")
+    human.add_argument("--ablation", action="store_true",
+                       help="the defaults and each with one remedy of the loop added, on the validation split "
+                            "(300 training queries, 150 validation motions, 5 iterations; --seeds), side by side in OUT/results.md")
     view = commands.add_parser("view", help="a run folder in the browser: the arm, the sphere, demonstrations, each iteration's plans")
     view.add_argument("run", help="a run folder (advplan sphere/human --out), or a study folder (its first run)")
     view.add_argument("--port", type=int, default=8080)
@@ -95,6 +98,10 @@ def _experiment(args: argparse.Namespace) -> int:
         from advplan.experiments.human import run_study
         inputs, figures = (args.data,), "rmse.png, motions.png"
     settings = Settings.quick() if args.quick else Settings()
+    if args.command == "human" and args.ablation:
+        from advplan.experiments.human import ablation_settings
+
+        settings = ablation_settings(settings)
     if args.iterations is not None:
         settings.loop.iterations = args.iterations
     if args.seeds < 1:
@@ -108,6 +115,15 @@ def _experiment(args: argparse.Namespace) -> int:
         if not subjects or not all(s.isdigit() for s in subjects):
             raise SystemExit(f"advplan human: --test-subjects takes subject numbers separated by commas, got {args.test_subjects!r}")
         settings.test_subjects = subjects
+    if args.ablation:
+        from advplan.experiments.human import run_ablation
+
+        if args.goal not in (None, "hand"):
+            raise SystemExit("advplan human: --ablation runs in hand mode only")
+        summary = run_ablation(settings, args.data, Path(args.out), seeds, resume=args.resume, ray_address=args.ray)
+        print((Path(args.out) / "results.md").read_text())
+        print(f"wrote {args.out}/results.json, results.md ({summary['wall_time_s']:.1f} s)")
+        return 0
     summaries = {}
     for mode in modes:
         out = Path(args.out) / ("configuration" if len(modes) > 1 and mode == "configuration" else "")

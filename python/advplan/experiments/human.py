@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -826,3 +827,77 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)
     plt.close(figure)
+
+
+# ---- what each remedy of the loop is worth here ----
+
+def _loop(settings: HumanSettings, **changes: Any) -> HumanSettings:
+    return dataclasses.replace(settings, loop=dataclasses.replace(settings.loop, **changes))
+
+
+#: The ablation (README, "Learning to be human"): the defaults, then each with one of the remedies
+#: for iterations that hold (issue 12; the sphere's ablation removes them one at a time from its
+#: defaults, where they are on) added, on the validation split and the same seeds.
+ABLATIONS: dict[str, Callable[[HumanSettings], HumanSettings]] = {
+    "defaults": lambda s: s,
+    "+ naive anchor (half the fakes' weight stays on the naive motions)": lambda s: _loop(s, naive_fake_share=0.5),
+    "+ the mean φ of the last 3 iterations' networks": lambda s: _loop(s, ensemble=3),
+    "+ weight decay 1e-3 on D": lambda s: _loop(s, training=dataclasses.replace(s.loop.training, weight_decay=1e-3)),
+}
+
+
+def ablation_settings(settings: HumanSettings) -> HumanSettings:
+    """The scale the ablation runs at: the validation split (the test trials never looked at; a
+    quarter of the training trials held out in their place), 300 training queries, 150 validation
+    motions, 5 iterations — that of the validation runs which chose the defaults (README)."""
+    return _loop(dataclasses.replace(settings, validation=True, max_training_queries=300, max_test_motions=150),
+                 iterations=5)
+
+
+def run_ablation(settings: HumanSettings, database: str | Path, out: str | Path, seeds: list[int], *,
+                 variants: Sequence[str] | None = None, resume: bool = False, progress: bool = True,
+                 ray_address: str | None = None) -> dict[str, Any]:
+    """Every ABLATIONS variant (or only `variants`, names of it) of `settings`, a study each in
+    out/<n>/ (n its position in ABLATIONS, resumable); out/results.json and results.md put the ones
+    run side by side. Settings come as given: ablation_settings makes the validation scale."""
+    out = Path(out)
+    unknown = set(variants or ()) - set(ABLATIONS)
+    if unknown:
+        raise ValueError(f"run_ablation: unknown variants {sorted(unknown)} (known: {list(ABLATIONS)})")
+    rows = []
+    for index, (name, change) in enumerate(ABLATIONS.items()):
+        if variants is not None and name not in variants:
+            continue
+        study = run_study(change(settings), database, out / f"{index}", seeds, resume=resume, progress=progress,
+                          ray_address=ray_address)
+        rows.append({"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"],
+                     "iterations": study["iterations"], "baselines": study["baselines"]})
+    summary = {"seeds": list(seeds), "settings": dataclasses.asdict(settings),
+               "wall_time_s": float(sum(r["wall_time_s"] for r in rows)), "variants": rows}
+    write_json(out / "results.json", summary)
+    write_text(out / "results.md", ablation_table(summary))
+    return summary
+
+
+def ablation_table(summary: dict[str, Any]) -> str:
+    """Per variant, the evaluated iterations' elbow RMSE and swivel error at the goal (mean over the
+    seeds), the last iteration's with its sd, and D's held-out AUC there."""
+    def series(row: dict[str, Any], figure: str, digits: int) -> str:
+        return " / ".join(f"{r[figure]:.{digits}f}" for r in row["iterations"] if figure in r)
+
+    first = summary["variants"][0]
+    evaluated = [r["iteration"] for r in first["iterations"] if "rmse_elbow_m" in r]
+    straight = first["baselines"]["straight_line"]
+    lines = [(f"Validation split, seeds {summary['seeds']}: mean over the seeds at iterations {', '.join(map(str, evaluated))} "
+              f"(0 = naive RRT*); 'last' is the last iteration's mean ± sd. The straight joint line to the nearest goal: "
+              f"elbow RMSE {straight['rmse_elbow_m']:.4f} m, swivel at the goal {straight['swivel_error_deg']:.1f}°."), "",
+             "| variant | elbow RMSE (m) | last | swivel at goal (°) | last | D held-out AUC, last | wall time (s) |",
+             "|---|---|---:|---|---:|---:|---:|"]
+    for row in summary["variants"]:
+        last = row["iterations"][-1]
+        lines.append(f"| {row['variant']} | {series(row, 'rmse_elbow_m', 4)} | {last['rmse_elbow_m']:.4f} ± "
+                     f"{last[sd_name('rmse_elbow_m')]:.4f} | {series(row, 'swivel_error_deg', 1)} | {last['swivel_error_deg']:.1f} ± "
+                     f"{last[sd_name('swivel_error_deg')]:.1f} | {last.get('d_heldout_auc', float('nan')):.2f} | {row['wall_time_s']:.0f} |")
+    lines.append("")
+    lines.append(f"Wall time {summary['wall_time_s']:.0f} s.")
+    return "\n".join(lines) + "\n"
