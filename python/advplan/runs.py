@@ -10,6 +10,7 @@ import shutil
 import tempfile
 import time
 import zipfile
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -185,6 +186,24 @@ def finished_run(run_dir: Path, iterations: int, experiment: dict[str, Any]) -> 
     recorded = run_dir / "settings.json"
     return (len(complete_iterations(run_dir)) == iterations + 1 and recorded.is_file()
             and read_json(recorded).get("experiment") == as_json(experiment))
+
+
+def ablation_rows(out: Path, variants: Sequence[str], seeds: Sequence[int], only: Collection[str] | None,
+                  run: Callable[[int, str], dict[str, Any]]) -> list[dict[str, Any]]:
+    """An ablation's rows, one per variant in `variants`' order: those in `only` (every one when
+    None) from run(position, name); each other one as out/results.json holds it from an earlier
+    ablation with the same seeds (left out where it holds none) — so variants run apart, or added
+    later, are shown together."""
+    unknown = set(only or ()) - set(variants)
+    if unknown:
+        raise ValueError(f"unknown ablation variants {sorted(unknown)} (known: {list(variants)})")
+    earlier: dict[str, dict[str, Any]] = {}
+    if only is not None and (out / "results.json").is_file():
+        previous = read_json(out / "results.json")
+        if isinstance(previous, dict) and previous.get("seeds") == list(seeds):
+            earlier = {row["variant"]: row for row in previous.get("variants", []) if isinstance(row, dict) and "variant" in row}
+    return [run(index, name) if only is None or name in only else earlier[name]
+            for index, name in enumerate(variants) if only is None or name in only or name in earlier]
 
 
 #: Unit suffixes of figure names: a figure's sd keeps its unit last (rmse_elbow_m → rmse_elbow_sd_m).

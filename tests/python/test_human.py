@@ -334,6 +334,23 @@ def test_a_study_over_seeds_gives_mean_and_sd_and_each_seed_its_own_split(shared
     assert again["iterations"] == study["iterations"]
 
 
+def test_an_ablation_runs_its_variants_apart_and_shows_them_together(shared_data: Path, tmp_path: Path) -> None:
+    settings = X.HumanSettings.quick()
+    settings.loop.iterations = 2
+    out, database, ensemble = tmp_path / "ablation", shared_data / "cmu-mocap", "+ the mean φ of the last 3 iterations' networks"
+    X.run_ablation(settings, database, out, [0], variants=["defaults", ensemble], progress=False)
+    summary = X.run_ablation(settings, database, out, [0], variants=["+ weight decay 1e-3 on D"], progress=False)
+    assert [row["variant"] for row in summary["variants"]] == ["defaults", ensemble, "+ weight decay 1e-3 on D"]
+    assert (out / "results.md").read_text().count("| + ") == 2
+    defaults, mean_of_three, _ = ([{k: v for k, v in r.items() if "seconds" not in k} for r in row["iterations"]]
+                                  for row in summary["variants"])
+    # The mean of the last networks is the newest alone until a second network exists.
+    assert defaults[:2] == mean_of_three[:2]
+    assert defaults[2]["rmse_elbow_m"] != mean_of_three[2]["rmse_elbow_m"]
+    with pytest.raises(ValueError, match="unknown ablation variants"):
+        X.run_ablation(settings, database, out, [0], variants=["no such remedy"], progress=False)
+
+
 def test_the_posture_network_learns_a_posture_rule_from_examples(shared_data: Path, tmp_path: Path) -> None:
     """People of a made-up kind always end with the elbow at the swivel angle nearest +60° that the
     arm can take. Trained on such examples against the goal sets, the network's goal costs must pick

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -33,6 +33,7 @@ from advplan import human_motion as H
 from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
     RunClock,
+    ablation_rows,
     aggregate,
     complete_iterations,
     finished_run,
@@ -855,23 +856,21 @@ def ablation_settings(settings: HumanSettings) -> HumanSettings:
 
 
 def run_ablation(settings: HumanSettings, database: str | Path, out: str | Path, seeds: list[int], *,
-                 variants: Sequence[str] | None = None, resume: bool = False, progress: bool = True,
+                 variants: Collection[str] | None = None, resume: bool = False, progress: bool = True,
                  ray_address: str | None = None) -> dict[str, Any]:
-    """Every ABLATIONS variant (or only `variants`, names of it) of `settings`, a study each in
-    out/<n>/ (n its position in ABLATIONS, resumable); out/results.json and results.md put the ones
-    run side by side. Settings come as given: ablation_settings makes the validation scale."""
+    """Every ABLATIONS variant of `settings` (or only `variants`, names of it; the others' rows are
+    kept from an earlier out/results.json), a study each in out/<n>/ (n its position in ABLATIONS,
+    resumable); out/results.json and results.md put them side by side. Settings come as given:
+    ablation_settings makes the validation scale."""
     out = Path(out)
-    unknown = set(variants or ()) - set(ABLATIONS)
-    if unknown:
-        raise ValueError(f"run_ablation: unknown variants {sorted(unknown)} (known: {list(ABLATIONS)})")
-    rows = []
-    for index, (name, change) in enumerate(ABLATIONS.items()):
-        if variants is not None and name not in variants:
-            continue
-        study = run_study(change(settings), database, out / f"{index}", seeds, resume=resume, progress=progress,
+
+    def run(index: int, name: str) -> dict[str, Any]:
+        study = run_study(ABLATIONS[name](settings), database, out / f"{index}", seeds, resume=resume, progress=progress,
                           ray_address=ray_address)
-        rows.append({"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"],
-                     "iterations": study["iterations"], "baselines": study["baselines"]})
+        return {"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"],
+                "iterations": study["iterations"], "baselines": study["baselines"]}
+
+    rows = ablation_rows(out, list(ABLATIONS), seeds, variants, run)
     summary = {"seeds": list(seeds), "settings": dataclasses.asdict(settings),
                "wall_time_s": float(sum(r["wall_time_s"] for r in rows)), "variants": rows}
     write_json(out / "results.json", summary)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -25,6 +25,7 @@ from advplan import discriminator as D
 from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
 from advplan.runs import (
     RunClock,
+    ablation_rows,
     aggregate,
     complete_iterations,
     finished_run,
@@ -421,8 +422,9 @@ def _training(settings: SphereSettings, **changes: Any) -> SphereSettings:
     return _loop(settings, training=dataclasses.replace(settings.loop.training, **changes))
 
 
-#: The ablation (README, "Iterations that hold"): the defaults, then each without one part, on the
-#: default placement and the same seeds. Each entry edits the default settings.
+#: The ablation (README, "Iterations that hold"): the defaults, then each without one part, then each
+#: with one more remedy (those the human ablation adds), on the default placement and the same
+#: seeds. Each entry edits the default settings.
 ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
     "defaults": lambda s: s,
     "no clearance (demonstrations graze the sphere)": lambda s: dataclasses.replace(s, clearance=0.0),
@@ -431,21 +433,26 @@ ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
                                                                                every_state=False),
     "the paper's loop (+ clearance)": lambda s: _training(_loop(dataclasses.replace(s, edge_step=0.0), every_state=False,
                                                                 naive_fake_share=None), min_steps=0),
+    "+ the mean φ of the last 3 iterations' networks": lambda s: _loop(s, ensemble=3),
+    "+ weight decay 1e-3 on D": lambda s: _training(s, weight_decay=1e-3),
 }
 
 
-def run_ablation(settings: SphereSettings, out: str | Path, seeds: list[int], *, resume: bool = False,
-                 progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
-    """Every ABLATIONS variant of `settings` on the default placement, as a study in out/<n>/ (n its
+def run_ablation(settings: SphereSettings, out: str | Path, seeds: list[int], *, variants: Collection[str] | None = None,
+                 resume: bool = False, progress: bool = True, ray_address: str | None = None) -> dict[str, Any]:
+    """Every ABLATIONS variant of `settings` (or only `variants`, names of it; the others' rows are
+    kept from an earlier out/results.json) on the default placement, as a study in out/<n>/ (n its
     position, resumable); out/results.json and results.md put them side by side."""
     out = Path(out)
-    wall = time.perf_counter()
-    rows = []
-    for index, (name, change) in enumerate(ABLATIONS.items()):
-        study = run_study(change(settings), out / f"{index}", {"default": PLACEMENTS["default"]}, seeds, resume=resume,
-                          progress=progress, ray_address=ray_address)
-        rows.append({"variant": name, "folder": f"{index}", "iterations": study["iterations"]})
-    summary = {"seeds": list(seeds), "placement": "default", "wall_time_s": time.perf_counter() - wall, "variants": rows}
+
+    def run(index: int, name: str) -> dict[str, Any]:
+        study = run_study(ABLATIONS[name](settings), out / f"{index}", {"default": PLACEMENTS["default"]}, seeds,
+                          resume=resume, progress=progress, ray_address=ray_address)
+        return {"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"], "iterations": study["iterations"]}
+
+    rows = ablation_rows(out, list(ABLATIONS), seeds, variants, run)
+    summary = {"seeds": list(seeds), "placement": "default", "wall_time_s": float(sum(r.get("wall_time_s", 0.0) for r in rows)),
+               "variants": rows}
     write_json(out / "results.json", summary)
     write_text(out / "results.md", ablation_table(summary))
     return summary
