@@ -30,8 +30,9 @@ demo: setup
 sphere-study: setup
 	$(VENV)/bin/advplan sphere --seeds 3 --placement default --placement lower --out runs/sphere-study --resume
 
-# The committed ablation: the defaults and each variant without one part, default placement, 3 seeds
-# (≈ 45 min; a finished study's default runs are reused when copied to runs/sphere-ablation/0/default).
+# The committed ablation: the defaults, each without one part and each with one more remedy, default
+# placement, 3 seeds (≈ 1 h; a finished study's default runs are reused when copied to
+# runs/sphere-ablation/0/default).
 sphere-ablation: setup
 	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
 
@@ -42,7 +43,7 @@ human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --goal both --out runs/human --resume
 
 # The human ablation (README, "Learning to be human"): each remedy of the loop added to the defaults, on the
-# validation split, 3 seeds × 5 iterations → runs/human-ablation (≈ 100 min).
+# validation split, 3 seeds × 5 iterations → runs/human-ablation (≈ 75 min).
 human-ablation: setup
 	$(VENV)/bin/advplan human --ablation --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --out runs/human-ablation --resume
 
