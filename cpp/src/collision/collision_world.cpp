@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <set>
 #include <stdexcept>
 
@@ -73,6 +74,7 @@ class CollisionWorkspace {
   FkWorkspace fk;
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> objects;  ///< one per robot shape
   std::vector<detail::Capsule> capsules;                          ///< per robot shape, in the model frame
+  std::vector<Eigen::Vector3d> link_centres;                      ///< per LinkBall, in the model frame
   std::vector<char> posed;                                        ///< objects[i] is posed for the current state
   Eigen::VectorXd scratch;                                        ///< an interpolated state
 };
@@ -100,8 +102,24 @@ struct CollisionWorld::Impl {
     }
   };
 
+  /// A ball around every shape of one link (their bounding capsules), in the link's frame: one test
+  /// rules out all of a link's shapes against an obstacle, or all pairs of two links' shapes.
+  struct LinkBall {
+    int link;
+    Eigen::Vector3d centre;
+    double radius;
+    std::vector<int> shapes;  ///< indices into robot_shapes
+  };
+  /// The self-collision shape pairs of two links (indices into link_balls).
+  struct LinkPair {
+    int a, b;
+    std::vector<std::pair<int, int>> shape_pairs;
+  };
+
   std::vector<RobotShape> robot_shapes;
   std::vector<std::pair<int, int>> self_shape_pairs;
+  std::vector<LinkBall> link_balls;
+  std::vector<LinkPair> self_link_pairs;  ///< self_shape_pairs grouped by their links
   std::map<std::string, Obstacle> obstacles;
   std::vector<const Obstacle*> obstacle_list;  ///< the same, for the culling loop
   fcl::DynamicAABBTreeCollisionManagerd manager;
@@ -138,6 +156,7 @@ struct CollisionWorld::Impl {
       ws.capsules[i] = detail::transformed(ws.fk.T_model_link[robot_shapes[i].link], robot_shapes[i].capsule_in_link);
       ws.posed[i] = 0;
     }
+    for (std::size_t k = 0; k < link_balls.size(); ++k) ws.link_centres[k] = ws.fk.T_model_link[link_balls[k].link] * link_balls[k].centre;
     const auto pose = [&](std::size_t i) {
       if (ws.posed[i]) return;
       ws.objects[i]->setTransform(ws.fk.T_model_link[robot_shapes[i].link] * robot_shapes[i].T_link_shape);
@@ -145,31 +164,84 @@ struct CollisionWorld::Impl {
       ws.posed[i] = 1;
     };
     fcl::CollisionRequestd request;
-    for (std::size_t i = 0; i < robot_shapes.size(); ++i) {
+    for (std::size_t k = 0; k < link_balls.size(); ++k) {
       for (const Obstacle* obstacle : obstacle_list) {
-        if (detail::capsules_apart(ws.capsules[i], obstacle->capsule)) continue;
-        if (obstacle->shape.type == ShapeType::Box && detail::capsule_box_apart(ws.capsules[i], obstacle->box)) continue;
-        pose(i);
-        if (!ws.objects[i]->getAABB().overlap(obstacle->object->getAABB())) continue;
-        // In the order FCL's broadphase passes the pair (obstacle first): at a touching contact the
-        // narrow phase's answer can depend on it.
-        fcl::CollisionResultd result;
-        fcl::collide(obstacle->object.get(), ws.objects[i].get(), request, result);
-        if (result.isCollision()) return true;
+        const auto& c = obstacle->capsule;
+        if (detail::point_segment_distance(ws.link_centres[k], c.a, c.b) > link_balls[k].radius + c.radius + detail::kCullMargin) continue;
+        if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, pose, request)) return true;
       }
     }
     if (settings.self_collision) {
-      for (const auto& [a, b] : self_shape_pairs) {
-        if (detail::capsules_apart(ws.capsules[a], ws.capsules[b])) continue;
-        pose(a);
-        pose(b);
-        if (!ws.objects[a]->getAABB().overlap(ws.objects[b]->getAABB())) continue;
-        fcl::CollisionResultd result;
-        fcl::collide(ws.objects[a].get(), ws.objects[b].get(), request, result);
-        if (result.isCollision()) return true;
+      for (const auto& pair : self_link_pairs) {
+        const double reach = link_balls[pair.a].radius + link_balls[pair.b].radius + detail::kCullMargin;
+        if ((ws.link_centres[pair.a] - ws.link_centres[pair.b]).squaredNorm() > reach * reach) continue;
+        for (const auto& [a, b] : pair.shape_pairs) {
+          if (detail::capsules_apart(ws.capsules[a], ws.capsules[b])) continue;
+          pose(a);
+          pose(b);
+          if (!ws.objects[a]->getAABB().overlap(ws.objects[b]->getAABB())) continue;
+          fcl::CollisionResultd result;
+          fcl::collide(ws.objects[a].get(), ws.objects[b].get(), request, result);
+          if (result.isCollision()) return true;
+        }
       }
     }
     return false;
+  }
+
+  /// Whether one of `shapes` (their capsules posed in ws) touches the obstacle: their own bounding
+  /// volumes first, then FCL.
+  template <class Pose>
+  bool shapes_collide_with(const std::vector<int>& shapes, const Obstacle& obstacle, CollisionWorkspace& ws, const Pose& pose,
+                           const fcl::CollisionRequestd& request) const {
+    for (const int i : shapes) {
+      if (detail::capsules_apart(ws.capsules[i], obstacle.capsule)) continue;
+      if (obstacle.shape.type == ShapeType::Box && detail::capsule_box_apart(ws.capsules[i], obstacle.box)) continue;
+      pose(i);
+      if (!ws.objects[i]->getAABB().overlap(obstacle.object->getAABB())) continue;
+      // In the order FCL's broadphase passes the pair (obstacle first): at a touching contact the
+      // narrow phase's answer can depend on it.
+      fcl::CollisionResultd result;
+      fcl::collide(obstacle.object.get(), ws.objects[i].get(), request, result);
+      if (result.isCollision()) return true;
+    }
+    return false;
+  }
+
+  /// link_balls and self_link_pairs from robot_shapes and self_shape_pairs.
+  void group_by_link() {
+    std::map<int, int> ball_of_link;
+    for (std::size_t i = 0; i < robot_shapes.size(); ++i) {
+      const int link = robot_shapes[i].link;
+      if (!ball_of_link.count(link)) {
+        ball_of_link[link] = static_cast<int>(link_balls.size());
+        link_balls.push_back({link, Eigen::Vector3d::Zero(), 0.0, {}});
+      }
+      link_balls[ball_of_link[link]].shapes.push_back(static_cast<int>(i));
+    }
+    for (auto& ball : link_balls) {
+      // Centred between the extremes of the capsules' ends; the radius reaches the farthest ball.
+      Eigen::Vector3d low = Eigen::Vector3d::Constant(INFINITY), high = -low;
+      for (const int i : ball.shapes) {
+        const auto& c = robot_shapes[i].capsule_in_link;
+        low = low.cwiseMin(c.a).cwiseMin(c.b);
+        high = high.cwiseMax(c.a).cwiseMax(c.b);
+      }
+      ball.centre = (low + high) / 2;
+      for (const int i : ball.shapes) {
+        const auto& c = robot_shapes[i].capsule_in_link;
+        ball.radius = std::max(ball.radius, std::max((c.a - ball.centre).norm(), (c.b - ball.centre).norm()) + c.radius);
+      }
+    }
+    std::map<std::pair<int, int>, int> group;
+    for (const auto& [a, b] : self_shape_pairs) {
+      const auto key = std::make_pair(ball_of_link[robot_shapes[a].link], ball_of_link[robot_shapes[b].link]);
+      if (!group.count(key)) {
+        group[key] = static_cast<int>(self_link_pairs.size());
+        self_link_pairs.push_back({key.first, key.second, {}});
+      }
+      self_link_pairs[group[key]].shape_pairs.emplace_back(a, b);
+    }
   }
 
   bool posed_robot_collides(const CollisionSettings& settings, CollisionWorkspace& ws) const {
@@ -241,6 +313,7 @@ CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, Collisio
     }
   }
   self_link_pairs_.assign(link_pairs.begin(), link_pairs.end());
+  impl_->group_by_link();
   impl_->manager.setup();
 }
 
@@ -305,6 +378,7 @@ CollisionWorkspacePtr CollisionWorld::make_workspace() const {
   ws->fk = robot_->make_workspace();
   for (const auto& shape : impl_->robot_shapes) ws->objects.push_back(std::make_unique<fcl::CollisionObjectd>(shape.geometry));
   ws->capsules.resize(impl_->robot_shapes.size());
+  ws->link_centres.resize(impl_->link_balls.size());
   ws->posed.resize(impl_->robot_shapes.size());
   ws->scratch.resize(robot_->dof());
   return ws;
