@@ -167,14 +167,20 @@ struct CollisionWorld::Impl {
     for (std::size_t k = 0; k < link_balls.size(); ++k) {
       for (const Obstacle* obstacle : obstacle_list) {
         const auto& c = obstacle->capsule;
-        if (detail::point_segment_distance(ws.link_centres[k], c.a, c.b) > link_balls[k].radius + c.radius + detail::kCullMargin) continue;
+        // A link of one shape has that shape's own tests, at least as tight, next.
+        if (link_balls[k].shapes.size() > 1 &&
+            detail::point_segment_distance(ws.link_centres[k], c.a, c.b) > link_balls[k].radius + c.radius + detail::kCullMargin) {
+          continue;
+        }
         if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, pose, request)) return true;
       }
     }
     if (settings.self_collision) {
       for (const auto& pair : self_link_pairs) {
         const double reach = link_balls[pair.a].radius + link_balls[pair.b].radius + detail::kCullMargin;
-        if ((ws.link_centres[pair.a] - ws.link_centres[pair.b]).squaredNorm() > reach * reach) continue;
+        if (pair.shape_pairs.size() > 1 && (ws.link_centres[pair.a] - ws.link_centres[pair.b]).squaredNorm() > reach * reach) {
+          continue;
+        }
         for (const auto& [a, b] : pair.shape_pairs) {
           if (detail::capsules_apart(ws.capsules[a], ws.capsules[b])) continue;
           pose(a);
