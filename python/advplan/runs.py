@@ -198,10 +198,16 @@ def ablation_rows(out: Path, variants: Sequence[str], seeds: Sequence[int], only
     if unknown:
         raise ValueError(f"unknown ablation variants {sorted(unknown)} (known: {list(variants)})")
     earlier: dict[str, dict[str, Any]] = {}
-    if only is not None and (out / "results.json").is_file():
-        previous = read_json(out / "results.json")
-        if isinstance(previous, dict) and previous.get("seeds") == list(seeds):
-            earlier = {row["variant"]: row for row in previous.get("variants", []) if isinstance(row, dict) and "variant" in row}
+    path = out / "results.json"
+    if only is not None and path.is_file():
+        previous = read_json(path)
+        if not isinstance(previous, dict) or not isinstance(previous.get("variants"), list):
+            raise RunFolderError(f"{path}: not an ablation's results (no list of variants)")
+        if previous.get("seeds") == list(seeds):
+            for i, row in enumerate(previous["variants"]):
+                if not (isinstance(row, dict) and isinstance(row.get("variant"), str) and isinstance(row.get("iterations"), list)):
+                    raise RunFolderError(f"{path}: variants[{i}] is not an ablation row (a variant's name and its iterations)")
+                earlier[row["variant"]] = row
     return [run(index, name) if only is None or name in only else earlier[name]
             for index, name in enumerate(variants) if only is None or name in only or name in earlier]
 

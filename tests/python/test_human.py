@@ -18,6 +18,7 @@ from advplan import discriminator as D
 from advplan import human_motion as H
 from advplan import mocap
 from advplan.experiments import human as X
+from advplan.runs import RunFolderError
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -349,6 +350,10 @@ def test_an_ablation_runs_its_variants_apart_and_shows_them_together(shared_data
     assert defaults[2]["rmse_elbow_m"] != mean_of_three[2]["rmse_elbow_m"]
     with pytest.raises(ValueError, match="unknown ablation variants"):
         X.run_ablation(settings, database, out, [0], variants=["no such remedy"], progress=False)
+    # A results.json that is not an ablation's is named, not read past.
+    (out / "results.json").write_text(json.dumps({"seeds": [0], "variants": [{"variant": "defaults"}]}))
+    with pytest.raises(RunFolderError, match=r"results\.json: variants\[0\] is not an ablation row"):
+        X.run_ablation(settings, database, out, [0], variants=[], progress=False)
 
 
 def test_the_posture_network_learns_a_posture_rule_from_examples(shared_data: Path, tmp_path: Path) -> None:
