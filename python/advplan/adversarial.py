@@ -86,6 +86,16 @@ class LoopSettings:
                                    training=dataclasses.replace(self.training, seed=advplan.derive_seed(run_seed, 2) % 2**31))
 
 
+def with_loop(settings: Any, **changes: Any) -> Any:
+    """An experiment's settings (a dataclass with a `loop: LoopSettings`) with these loop fields changed."""
+    return dataclasses.replace(settings, loop=dataclasses.replace(settings.loop, **changes))
+
+
+def with_training(settings: Any, **changes: Any) -> Any:
+    """An experiment's settings with these fields of its loop's D.TrainingSettings changed."""
+    return with_loop(settings, training=dataclasses.replace(settings.loop.training, **changes))
+
+
 class ClusterLost(RuntimeError):
     """Planning on Ray failed for good (the cluster went away, or a task failed after its retries);
     the run folder keeps every finished iteration, so the run resumes where it stopped."""

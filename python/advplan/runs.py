@@ -188,12 +188,14 @@ def finished_run(run_dir: Path, iterations: int, experiment: dict[str, Any]) -> 
             and read_json(recorded).get("experiment") == as_json(experiment))
 
 
-def ablation_rows(out: Path, variants: Sequence[str], seeds: Sequence[int], only: Collection[str] | None,
-                  run: Callable[[int, str], dict[str, Any]]) -> list[dict[str, Any]]:
-    """An ablation's rows, one per variant in `variants`' order: those in `only` (every one when
-    None) from run(position, name); each other one as out/results.json holds it from an earlier
-    ablation with the same seeds (left out where it holds none) — so variants run apart, or added
-    later, are shown together."""
+def ablation_study(out: Path, variants: Sequence[str], seeds: Sequence[int], only: Collection[str] | None,
+                   run: Callable[[int, str], dict[str, Any]], table: Callable[[dict[str, Any]], str],
+                   **fields: Any) -> dict[str, Any]:
+    """An ablation: one row per variant in `variants`' order — those in `only` (every one when None)
+    from run(position, name), each other one as out/results.json holds it from an earlier ablation
+    with the same seeds (left out where it holds none), so variants run apart, or added later, are
+    shown together. Writes out/results.json (seeds, `fields`, the rows' summed wall time, the rows)
+    and out/results.md (table(summary)); returns the summary."""
     unknown = set(only or ()) - set(variants)
     if unknown:
         raise ValueError(f"unknown ablation variants {sorted(unknown)} (known: {list(variants)})")
@@ -208,8 +210,13 @@ def ablation_rows(out: Path, variants: Sequence[str], seeds: Sequence[int], only
                 if not (isinstance(row, dict) and isinstance(row.get("variant"), str) and isinstance(row.get("iterations"), list)):
                     raise RunFolderError(f"{path}: variants[{i}] is not an ablation row (a variant's name and its iterations)")
                 earlier[row["variant"]] = row
-    return [run(index, name) if only is None or name in only else earlier[name]
+    rows = [run(index, name) if only is None or name in only else earlier[name]
             for index, name in enumerate(variants) if only is None or name in only or name in earlier]
+    summary = {"seeds": list(seeds), **fields, "wall_time_s": float(sum(r.get("wall_time_s", 0.0) for r in rows)),
+               "variants": rows}
+    write_json(path, summary)
+    write_text(out / "results.md", table(summary))
+    return summary
 
 
 #: Unit suffixes of figure names: a figure's sd keeps its unit last (rmse_elbow_m → rmse_elbow_sd_m).

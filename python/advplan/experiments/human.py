@@ -30,10 +30,18 @@ import torch
 import advplan
 from advplan import discriminator as D
 from advplan import human_motion as H
-from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.adversarial import (
+    LOOP_NEIGHBOURS,
+    AdversarialLoop,
+    LoopSettings,
+    Query,
+    heldout_auc,
+    with_loop,
+    with_training,
+)
 from advplan.runs import (
     RunClock,
-    ablation_rows,
+    ablation_study,
     aggregate,
     complete_iterations,
     finished_run,
@@ -832,18 +840,14 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
 
 # ---- what each remedy of the loop is worth here ----
 
-def _loop(settings: HumanSettings, **changes: Any) -> HumanSettings:
-    return dataclasses.replace(settings, loop=dataclasses.replace(settings.loop, **changes))
-
-
 #: The ablation (README, "Learning to be human"): the defaults, then each with one of the remedies
 #: for iterations that hold (issue 12; the sphere's ablation removes them one at a time from its
 #: defaults, where they are on) added, on the validation split and the same seeds.
 ABLATIONS: dict[str, Callable[[HumanSettings], HumanSettings]] = {
     "defaults": lambda s: s,
-    "+ naive anchor (half the fakes' weight stays on the naive motions)": lambda s: _loop(s, naive_fake_share=0.5),
-    "+ the mean φ of the last 3 iterations' networks": lambda s: _loop(s, ensemble=3),
-    "+ weight decay 1e-3 on D": lambda s: _loop(s, training=dataclasses.replace(s.loop.training, weight_decay=1e-3)),
+    "+ naive anchor (half the fakes' weight stays on the naive motions)": lambda s: with_loop(s, naive_fake_share=0.5),
+    "+ the mean φ of the last 3 iterations' networks": lambda s: with_loop(s, ensemble=3),
+    "+ weight decay 1e-3 on D": lambda s: with_training(s, weight_decay=1e-3),
 }
 
 
@@ -851,8 +855,8 @@ def ablation_settings(settings: HumanSettings) -> HumanSettings:
     """The scale the ablation runs at: the validation split (the test trials never looked at; a
     quarter of the training trials held out in their place), 300 training queries, 150 validation
     motions, 5 iterations — that of the validation runs which chose the defaults (README)."""
-    return _loop(dataclasses.replace(settings, validation=True, max_training_queries=300, max_test_motions=150),
-                 iterations=5)
+    return with_loop(dataclasses.replace(settings, validation=True, max_training_queries=300, max_test_motions=150),
+                     iterations=5)
 
 
 def run_ablation(settings: HumanSettings, database: str | Path, out: str | Path, seeds: list[int], *,
@@ -870,12 +874,8 @@ def run_ablation(settings: HumanSettings, database: str | Path, out: str | Path,
         return {"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"],
                 "iterations": study["iterations"], "baselines": study["baselines"]}
 
-    rows = ablation_rows(out, list(ABLATIONS), seeds, variants, run)
-    summary = {"seeds": list(seeds), "settings": dataclasses.asdict(settings),
-               "wall_time_s": float(sum(r["wall_time_s"] for r in rows)), "variants": rows}
-    write_json(out / "results.json", summary)
-    write_text(out / "results.md", ablation_table(summary))
-    return summary
+    return ablation_study(out, list(ABLATIONS), seeds, variants, run, ablation_table,
+                          settings=dataclasses.asdict(settings))
 
 
 def ablation_table(summary: dict[str, Any]) -> str:

@@ -22,10 +22,18 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
-from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.adversarial import (
+    LOOP_NEIGHBOURS,
+    AdversarialLoop,
+    LoopSettings,
+    Query,
+    heldout_auc,
+    with_loop,
+    with_training,
+)
 from advplan.runs import (
     RunClock,
-    ablation_rows,
+    ablation_study,
     aggregate,
     complete_iterations,
     finished_run,
@@ -414,27 +422,20 @@ def plot_study(study: dict[str, Any], out: Path) -> None:
 
 # ---- what each part of the method is worth ----
 
-def _loop(settings: SphereSettings, **changes: Any) -> SphereSettings:
-    return dataclasses.replace(settings, loop=dataclasses.replace(settings.loop, **changes))
-
-
-def _training(settings: SphereSettings, **changes: Any) -> SphereSettings:
-    return _loop(settings, training=dataclasses.replace(settings.loop.training, **changes))
-
-
 #: The ablation (README, "Iterations that hold"): the defaults, then each without one part, then each
 #: with one more remedy (those the human ablation adds), on the default placement and the same
 #: seeds. Each entry edits the default settings.
 ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
     "defaults": lambda s: s,
     "no clearance (demonstrations graze the sphere)": lambda s: dataclasses.replace(s, clearance=0.0),
-    "no naive anchor (all fakes weigh alike)": lambda s: _loop(s, naive_fake_share=None),
-    "node prefixes (edges not drawn, prefixes end at nodes)": lambda s: _loop(dataclasses.replace(s, edge_step=0.0),
-                                                                               every_state=False),
-    "the paper's loop (+ clearance)": lambda s: _training(_loop(dataclasses.replace(s, edge_step=0.0), every_state=False,
-                                                                naive_fake_share=None), min_steps=0),
-    "+ the mean φ of the last 3 iterations' networks": lambda s: _loop(s, ensemble=3),
-    "+ weight decay 1e-3 on D": lambda s: _training(s, weight_decay=1e-3),
+    "no naive anchor (all fakes weigh alike)": lambda s: with_loop(s, naive_fake_share=None),
+    "node prefixes (edges not drawn, prefixes end at nodes)": lambda s: with_loop(dataclasses.replace(s, edge_step=0.0),
+                                                                                  every_state=False),
+    "the paper's loop (+ clearance)": lambda s: with_training(with_loop(dataclasses.replace(s, edge_step=0.0),
+                                                                        every_state=False, naive_fake_share=None),
+                                                              min_steps=0),
+    "+ the mean φ of the last 3 iterations' networks": lambda s: with_loop(s, ensemble=3),
+    "+ weight decay 1e-3 on D": lambda s: with_training(s, weight_decay=1e-3),
 }
 
 
@@ -450,12 +451,7 @@ def run_ablation(settings: SphereSettings, out: str | Path, seeds: list[int], *,
                           resume=resume, progress=progress, ray_address=ray_address)
         return {"variant": name, "folder": f"{index}", "wall_time_s": study["wall_time_s"], "iterations": study["iterations"]}
 
-    rows = ablation_rows(out, list(ABLATIONS), seeds, variants, run)
-    summary = {"seeds": list(seeds), "placement": "default", "wall_time_s": float(sum(r.get("wall_time_s", 0.0) for r in rows)),
-               "variants": rows}
-    write_json(out / "results.json", summary)
-    write_text(out / "results.md", ablation_table(summary))
-    return summary
+    return ablation_study(out, list(ABLATIONS), seeds, variants, run, ablation_table, placement="default")
 
 
 def ablation_table(summary: dict[str, Any]) -> str:
