@@ -76,9 +76,10 @@ class SphereSettings:
         iterations=10, discriminator_weight=5.0,
         # Chosen on the default placement's training queries (README, "Iterations that hold"):
         # D trains on every drawn state's prefix, half the fakes' weight stays on the naive
-        # motions, and D gets at least 300 gradient steps however few the prefixes. (With the
-        # demonstrations' clearance, averaging the last networks' φ no longer helps: ensemble 1.)
-        every_state=True, naive_fake_share=0.5, training=D.TrainingSettings(progress=False, min_steps=300),
+        # motions, D gets at least 300 gradient steps however few the prefixes, and the planner's
+        # term is the mean φ of the last 3 networks (the ablation: lowest success after the peak
+        # 96.5 % against 93.9 % with the newest alone, at ≈ 1.4× the time).
+        every_state=True, naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
@@ -427,14 +428,15 @@ def plot_study(study: dict[str, Any], out: Path) -> None:
 #: seeds. Each entry edits the default settings.
 ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
     "defaults": lambda s: s,
+    "one network (the newest D alone)": lambda s: with_loop(s, ensemble=1),
     "no clearance (demonstrations graze the sphere)": lambda s: dataclasses.replace(s, clearance=0.0),
     "no naive anchor (all fakes weigh alike)": lambda s: with_loop(s, naive_fake_share=None),
     "node prefixes (edges not drawn, prefixes end at nodes)": lambda s: with_loop(dataclasses.replace(s, edge_step=0.0),
                                                                                   every_state=False),
     "the paper's loop (+ clearance)": lambda s: with_training(with_loop(dataclasses.replace(s, edge_step=0.0),
-                                                                        every_state=False, naive_fake_share=None),
+                                                                        every_state=False, naive_fake_share=None,
+                                                                        ensemble=1),
                                                               min_steps=0),
-    "+ the mean φ of the last 3 iterations' networks": lambda s: with_loop(s, ensemble=3),
     "+ weight decay 1e-3 on D": lambda s: with_training(s, weight_decay=1e-3),
 }
 
