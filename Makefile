@@ -26,7 +26,7 @@ NATIVE ?= OFF
 demo: setup
 	$(VENV)/bin/advplan sphere --out runs/sphere --iterations 6 --resume
 
-# The committed sphere results: 3 seeds × 2 placements × 10 iterations (≈ 17 min) → runs/sphere-study.
+# The committed sphere results: 3 seeds × 2 placements × 10 iterations (≈ 21 min) → runs/sphere-study.
 sphere-study: setup
 	$(VENV)/bin/advplan sphere --seeds 3 --placement default --placement lower --out runs/sphere-study --resume
 
