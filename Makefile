@@ -31,7 +31,7 @@ sphere-study: setup
 	$(VENV)/bin/advplan sphere --seeds 3 --placement default --placement lower --out runs/sphere-study --resume
 
 # The committed ablation: the defaults, each without one part and each with one more remedy, default
-# placement, 3 seeds (≈ 1 h; a finished study's default runs are reused when copied to
+# placement, 3 seeds (≈ 1.5 h; a finished study's default runs are reused when copied to
 # runs/sphere-ablation/0/default).
 sphere-ablation: setup
 	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
