@@ -74,11 +74,11 @@ class SphereSettings:
     edge_step: float = 0.15
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=5.0,
-        # Chosen on the default placement's training queries (README, "Iterations that hold"):
+        # Chosen on the default placement's training queries (README: the sphere's ablation):
         # D trains on every drawn state's prefix, half the fakes' weight stays on the naive
         # motions, D gets at least 300 gradient steps however few the prefixes, and the planner's
         # term is the mean φ of the last 3 networks (the ablation: lowest success after the peak
-        # 96.5 % against 93.9 % with the newest alone, at ≈ 1.4× the time).
+        # 96.5 % against 93.9 % with the newest alone, at ≈ 1.3× the planning time).
         every_state=True, naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
