@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <limits>
 #include <random>
 
 #include <cmath>
@@ -40,6 +42,90 @@ TEST(ScanKernels, EveryVariantGivesThePlainLoopsBits) {
       }
     }
   }
+}
+
+// Every variant's radius kernel keeps the nodes of the plain loops — those whose squared distance
+// (the bits above) is below the limit, in index order, with those distances; limits on nodes' own
+// distances try lanes on both sides of each, and an infinite one every lane but the unused.
+TEST(ScanKernels, EveryVariantKeepsThePlainLoopsNodesWithinARadius) {
+  namespace sk = advplan::scan_kernels;
+  const int dof = 7;
+  const std::size_t blocks = 41;
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u(-3, 3);
+  std::vector<double> data(blocks * dof * sk::kLanes), query(dof);
+  for (auto& x : data) x = u(rng);
+  for (auto& x : query) x = u(rng);
+  const std::size_t nodes = blocks * sk::kLanes - 3;  // the last block's last lanes unused (+∞), as the planner leaves them
+  for (int d = 0; d < dof; ++d) {
+    for (std::size_t node = nodes; node < blocks * sk::kLanes; ++node) {
+      data[((node / sk::kLanes) * dof + d) * sk::kLanes + node % sk::kLanes] = std::numeric_limits<double>::infinity();
+    }
+  }
+  const auto squared_of = [&](std::size_t node) {
+    double sum = 0;
+    for (int d = 0; d < dof; ++d) {
+      const double delta = data[((node / sk::kLanes) * dof + d) * sk::kLanes + node % sk::kLanes] - query[d];
+      sum += delta * delta;
+    }
+    return sum;
+  };
+  int count = 0;
+  const char* const* names = sk::available(&count);
+  ASSERT_EQ(sk::fastest_within(), sk::find_within(names[0]));
+  EXPECT_EQ(sk::find_within("v9"), nullptr);
+  for (double limit : {squared_of(3), std::nextafter(squared_of(77), 1e9), squared_of(200), 0.0,
+                       std::numeric_limits<double>::infinity()}) {
+    std::vector<std::size_t> expected;
+    for (std::size_t node = 0; node < nodes; ++node) {
+      if (squared_of(node) < limit) expected.push_back(node);
+    }
+    for (int v = 0; v < count; ++v) {
+      std::vector<std::uint32_t> index(blocks * sk::kLanes);
+      std::vector<double> squared(blocks * sk::kLanes);
+      const std::size_t found = sk::find_within(names[v])(data.data(), blocks, dof, query.data(), limit, index.data(), squared.data());
+      ASSERT_EQ(found, expected.size()) << names[v] << ", limit " << limit;
+      for (std::size_t j = 0; j < found; ++j) {
+        ASSERT_EQ(index[j], expected[j]) << names[v] << ", limit " << limit;
+        ASSERT_EQ(squared[j], squared_of(expected[j])) << names[v] << ", limit " << limit;
+      }
+    }
+  }
+}
+
+// Radii on a node's own distance: the node is out (strictly within) until the radius squares past it.
+TEST(NearestNeighbors, RadiusOnANodesDistanceKeepsTheStrictTest) {
+  const int dof = 7;
+  std::vector<double> states;
+  NearestNeighbors nn(states, dof);
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(-3, 3);
+  const std::size_t n = 3000;
+  for (std::size_t m = 0; m < n; ++m) {
+    for (int i = 0; i < dof; ++i) states.push_back(u(rng));
+    nn.add(m);
+  }
+  std::vector<double> query(dof);
+  for (auto& x : query) x = u(rng);
+  std::vector<double> squared(n);
+  for (std::size_t m = 0; m < n; ++m) {
+    for (int i = 0; i < dof; ++i) squared[m] += (states[m * dof + i] - query[i]) * (states[m * dof + i] - query[i]);
+  }
+  std::vector<std::size_t> found;
+  int boundaries = 0;
+  for (std::size_t on = 0; on < n; on += 37) {
+    for (double radius = std::nextafter(std::sqrt(squared[on]), 0.0), steps = 0; steps < 4; radius = std::nextafter(radius, 10.0), ++steps) {
+      const double limit = radius * radius;
+      nn.within_radius(query.data(), radius, found);
+      std::vector<std::size_t> expected;
+      for (std::size_t m = 0; m < n; ++m) {
+        if (squared[m] < limit) expected.push_back(m);
+      }
+      ASSERT_EQ(found, expected) << "radius " << radius << " on node " << on;
+      boundaries += limit == squared[on];
+    }
+  }
+  EXPECT_GT(boundaries, 0);  // some radius squared to exactly a node's distance
 }
 
 // The scan and the k-d tree must give the same answers: grown past kScanNearest, with radii that

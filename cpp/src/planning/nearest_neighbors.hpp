@@ -21,7 +21,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -48,6 +50,7 @@ class NearestNeighbors {
   /// Makes node `index` (already in `states`, and the next one: 0, 1, 2, …) searchable.
   void add(std::size_t index) {
     const auto dof = static_cast<std::size_t>(adaptor_.dof);
+    if (index >= std::numeric_limits<std::uint32_t>::max()) throw std::length_error("NearestNeighbors: more than 2³² − 1 nodes");
     // A new block starts filled with +∞, so that its unused lanes are never within any radius.
     if (index % kLanes == 0) blocks_.resize(blocks_.size() + dof * kLanes, std::numeric_limits<double>::infinity());
     double* block = blocks_.data() + (index / kLanes) * dof * kLanes;
@@ -106,14 +109,20 @@ class NearestNeighbors {
 
   /// Every node within `radius` (strictly), in index order.
   void within_radius(const double* query, double radius, std::vector<std::size_t>& out) {
-    collect_within(query, radius);
-    if (!scanned_) std::sort(matches_.begin(), matches_.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    if (scan_within(query, radius)) {
+      out.assign(found_.begin(), found_.end());
+      return;
+    }
+    std::sort(matches_.begin(), matches_.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
     take(out);
   }
 
   /// The at most k nearest nodes within `radius` (strictly), nearest first (ties by index).
   void nearest_within_radius(const double* query, double radius, std::size_t k, std::vector<std::size_t>& out) {
-    collect_within(query, radius);
+    if (scan_within(query, radius)) {
+      matches_.clear();
+      for (std::size_t j = 0; j < found_.size(); ++j) matches_.emplace_back(squared_[j], found_[j]);
+    }
     keep_nearest(k, out);
   }
 
@@ -128,27 +137,31 @@ class NearestNeighbors {
     for (std::size_t b = 0; b < block_count; ++b) visit(b * kLanes, scanned_squared_.data() + b * kLanes);
   }
 
-  /// matches_ ← (squared distance, index) of every node within `radius`: in index order when
-  /// scanned_, in the k-d tree's order otherwise.
-  void collect_within(const double* query, double radius) {
-    matches_.clear();
+  /// Every node within `radius`: true when the scan found them (found_ ← their indices, squared_ ←
+  /// their squared distances, in index order), false when the k-d tree did (matches_ ← (squared
+  /// distance, index), in its order).
+  bool scan_within(const double* query, double radius) {
     const double limit = radius * radius;
     // The previous query's share of the tree predicts this one's (the radius changes slowly).
-    scanned_ = previous_matches_ * kScanShare >= previous_size_;
-    if (scanned_) {
-      scan(query, [&](std::size_t first, const double* squared) {
-        for (int lane = 0; lane < kLanes; ++lane) {
-          if (squared[lane] < limit) matches_.emplace_back(squared[lane], first + static_cast<std::size_t>(lane));
-        }
-      });
-    } else {
+    const bool scanned = previous_matches_ * kScanShare >= previous_size_;
+    previous_size_ = size_;
+    if (!scanned) {
+      matches_.clear();
       tree_matches_.clear();
       nanoflann::RadiusResultSet<double, std::size_t> result(limit, tree_matches_);
       index_.findNeighbors(result, query, nanoflann::SearchParams());
       for (const auto& [index, squared] : tree_matches_) matches_.emplace_back(squared, index);
+      previous_matches_ = matches_.size();
+      return false;
     }
-    previous_matches_ = matches_.size();
-    previous_size_ = size_;
+    const std::size_t block_count = blocks_.size() / (static_cast<std::size_t>(adaptor_.dof) * kLanes);
+    scan_index_.resize(block_count * kLanes);
+    squared_.resize(block_count * kLanes);
+    const std::size_t found = within_kernel_(blocks_.data(), block_count, adaptor_.dof, query, limit, scan_index_.data(), squared_.data());
+    found_.assign(scan_index_.begin(), scan_index_.begin() + static_cast<std::ptrdiff_t>(found));
+    squared_.resize(found);
+    previous_matches_ = found;
+    return true;
   }
 
   /// out ← the k nearest of matches_, nearest first, ties by index.
@@ -186,11 +199,13 @@ class NearestNeighbors {
   Adaptor adaptor_;
   Index index_;
   std::size_t size_ = 0;
-  bool scanned_ = false;  ///< the last radius query was answered by the scan
   std::size_t previous_matches_ = 0, previous_size_ = 0;
   std::vector<double> blocks_;  ///< kLanes nodes per block, dof × kLanes doubles, dimension-major
   scan_kernels::BlockDistances distances_kernel_ = scan_kernels::fastest();
+  scan_kernels::BlocksWithin within_kernel_ = scan_kernels::fastest_within();
   mutable std::vector<double> scanned_squared_;  ///< the scan's squared distances, kLanes per block
+  std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer (room for every lane)
+  std::vector<std::size_t> found_;         ///< … of which the nodes found
   std::vector<std::size_t> indices_;
   std::vector<double> squared_;  ///< of the last answer, aligned with it
   std::vector<std::pair<std::size_t, double>> tree_matches_;

@@ -166,6 +166,8 @@ class Solver {
   int cheapest_valid_slot_bounded();
   /// Neighbours that get cheaper through `node` are moved under it.
   void rewire(int node);
+  /// rewire's pass for additive costs: each cost through `node` is the node's plus an edge.
+  void rewire_additive(int node);
   /// The path to the node nearest a goal, when no solution was found (approximate_solutions).
   void approximate();
   /// Random shortcuts of the best path, kept where the objective goes down.
@@ -532,7 +534,9 @@ bool Solver::extend() {
 
 int Solver::choose_parent() {
   neighbours_of(q_new_.data());
-  if (std::find(neighbours_.begin(), neighbours_.end(), near_) == neighbours_.end()) neighbours_.push_back(near_);
+  // The nearest node's slot: its motion was checked in extend(), so it bounds every search below.
+  const auto near_slot = static_cast<int>(std::find(neighbours_.begin(), neighbours_.end(), near_) - neighbours_.begin());
+  if (near_slot == static_cast<int>(neighbours_.size())) neighbours_.push_back(near_);
   const std::size_t k = neighbours_.size();
   candidate_cost_.resize(k);
   motion_known_.assign(k, 0);
@@ -570,8 +574,9 @@ int Solver::choose_parent() {
       evaluate_batch(candidate_cost_);
     }
     // Cheapest first, ties to the earlier slot. Most new nodes keep their first choice, so one scan
-    // finds it; only when its motion collides are the others ordered, lazily, from a heap of
-    // (cost, slot) — O(k) to build where sorting all k neighbours costs O(k log k).
+    // finds it. When its motion collides, the next are ordered lazily from a heap of (cost, slot)
+    // (O(m) to build, where sorting costs O(m log m)), and only of the m slots ahead of the nearest
+    // node: that one's motion is valid, so the search never passes it.
     const auto try_slot = [&](int slot) {
       const int n = static_cast<int>(neighbours_[slot]);
       const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_);
@@ -582,12 +587,15 @@ int Solver::choose_parent() {
     if (try_slot(first)) {
       parent_slot = first;
     } else {
+      const std::pair<double, int> bar{candidate_cost_[near_slot], near_slot};
       ranked_.clear();
       for (std::size_t i = 0; i < k; ++i) {
-        if (static_cast<int>(i) != first) ranked_.emplace_back(candidate_cost_[i], static_cast<int>(i));
+        const std::pair<double, int> entry{candidate_cost_[i], static_cast<int>(i)};
+        if (entry < bar && static_cast<int>(i) != first) ranked_.push_back(entry);
       }
       const auto after = std::greater<std::pair<double, int>>();
       std::make_heap(ranked_.begin(), ranked_.end(), after);
+      parent_slot = near_slot;
       for (auto end = ranked_.end(); end != ranked_.begin(); --end) {
         std::pop_heap(ranked_.begin(), end, after);
         if (try_slot((end - 1)->second)) {
@@ -595,6 +603,7 @@ int Solver::choose_parent() {
           break;
         }
       }
+      if (parent_slot == near_slot) motion_known_[near_slot] = 1;
     }
   }
   assert(parent_slot >= 0);  // the nearest node's motion was checked in extend()
@@ -658,6 +667,10 @@ void Solver::rewire(int node) {
   // they could otherwise qualify and close a cycle.
   ancestor_stamp_.resize(static_cast<std::size_t>(tree_.size()), -1);
   for (int a = tree_.parent[node]; a >= 0; a = tree_.parent[a]) ancestor_stamp_[a] = stats.iterations;
+  if (additive_) {
+    rewire_additive(node);
+    return;
+  }
   rewire_nodes_.clear();
   slots_.clear();
   for (std::size_t slot = 0; slot < neighbours_.size(); ++slot) {
@@ -668,12 +681,7 @@ void Solver::rewire(int node) {
   }
   rewire_cost_.resize(rewire_nodes_.size());
   const auto through_node = [&](int i) { push_prefix(node, tree_.state(rewire_nodes_[i]), tree_.feature(rewire_nodes_[i])); };
-  if (additive_) {
-    for (std::size_t i = 0; i < rewire_nodes_.size(); ++i) {
-      const double edge_cost = symmetric_ ? edge_cost_[slots_[i]] : edge(node, tree_.state(rewire_nodes_[i]), tree_.feature(rewire_nodes_[i]));
-      rewire_cost_[i] = tree_.cost[node] + edge_cost;
-    }
-  } else if (!rewire_nodes_.empty()) {
+  if (!rewire_nodes_.empty()) {
     refresh_costs(rewire_nodes_);
     const std::size_t m = rewire_nodes_.size();
     if (prefix_bound_ > 0) {
@@ -708,22 +716,44 @@ void Solver::rewire(int node) {
     const int slot = slots_[i];
     if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n)) ? 1 : 2;
     if (motion_known_[slot] != 1) continue;
-    const double delta = rewire_cost_[i] - tree_.cost[n];
     tree_.reparent(n, node);
     tree_.cost[n] = rewire_cost_[i];
     tree_.cost_stale[n] = 0;
     ++stats.rewires;
-    if (additive_) {
-      shift_subtree_cost(n, delta);
-    } else {
-      double length_delta = 0.0;
-      if (prefix_bound_ > 0) {
-        const double length = tree_.length[node] + distance_[slot];
-        length_delta = length - tree_.length[n];
-        tree_.length[n] = length;
-      }
-      mark_subtree_stale(n, length_delta);
+    double length_delta = 0.0;
+    if (prefix_bound_ > 0) {
+      const double length = tree_.length[node] + distance_[slot];
+      length_delta = length - tree_.length[n];
+      tree_.length[n] = length;
     }
+    mark_subtree_stale(n, length_delta);
+  }
+}
+
+void Solver::rewire_additive(int node) {
+  auto& stats = result_.stats;
+  // One pass over the neighbours, in slot order. The new node's cost stays put (its ancestors are
+  // never moved), and each comparison reads the neighbour's cost as the rewires before left it.
+  const double through = tree_.cost[node];
+  for (std::size_t slot = 0; slot < neighbours_.size(); ++slot) {
+    const int n = static_cast<int>(neighbours_[slot]);
+    double cost;
+    if (symmetric_) {
+      cost = through + edge_cost_[slot];
+      // Ancestors are rare among the neighbours, and are found only once their cost would qualify.
+      if (!(cost < tree_.cost[n] - 1e-12) || ancestor_stamp_[n] == stats.iterations) continue;
+    } else {
+      if (ancestor_stamp_[n] == stats.iterations) continue;
+      cost = through + edge(node, tree_.state(n), tree_.feature(n));
+      if (!(cost < tree_.cost[n] - 1e-12)) continue;
+    }
+    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n)) ? 1 : 2;
+    if (motion_known_[slot] != 1) continue;
+    const double delta = cost - tree_.cost[n];
+    tree_.reparent(n, node);
+    tree_.cost[n] = cost;
+    ++stats.rewires;
+    shift_subtree_cost(n, delta);
   }
 }
 

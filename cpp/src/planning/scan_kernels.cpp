@@ -9,8 +9,11 @@ namespace {
 #if defined(__x86_64__)
 const simd::Variant<BlockDistances> kVariants[] = {{"v3", v3::block_distances, simd::runs_v3},
                                                    {"v2", v2::block_distances, simd::runs_v2}};
+const simd::Variant<BlocksWithin> kWithinVariants[] = {{"v3", v3::blocks_within, simd::runs_v3},
+                                                       {"v2", v2::blocks_within, simd::runs_v2}};
 #else
 const simd::Variant<BlockDistances> kVariants[] = {{"generic", generic::block_distances, simd::runs_always}};
+const simd::Variant<BlocksWithin> kWithinVariants[] = {{"generic", generic::blocks_within, simd::runs_always}};
 #endif
 
 }  // namespace
@@ -19,11 +22,22 @@ const char* const* available(int* count) { return simd::supported_names(kVariant
 
 BlockDistances find(const char* name) { return simd::find_kernel(kVariants, name); }
 
+BlocksWithin find_within(const char* name) { return simd::find_kernel(kWithinVariants, name); }
+
 BlockDistances fastest() {
   static const BlockDistances kernel = [] {
     int count = 0;
     const char* const* names = available(&count);
     return count > 0 ? find(names[0]) : nullptr;
+  }();
+  return kernel;
+}
+
+BlocksWithin fastest_within() {
+  static const BlocksWithin kernel = [] {
+    int count = 0;
+    const char* const* names = available(&count);
+    return count > 0 ? find_within(names[0]) : nullptr;
   }();
   return kernel;
 }
