@@ -223,7 +223,7 @@ TEST(BoundingVolumes, SegmentDistanceBoundsTheTrueDistance) {
     // true distance from above and approaches it.
     double sampled = INFINITY;
     for (int i = 0; i <= 4000; ++i) sampled = std::min(sampled, point_segment_distance(p0 + (p1 - p0) * (i / 4000.0), q0, q1));
-    const double bound = advplan::detail::segment_distance_lower_bound(p0, p1, q0, q1);
+    const double bound = std::sqrt(advplan::detail::segment_distance_lower_bound_squared(p0, p1, q0, q1));
     // Never above the true distance beyond rounding (a millionth of kCullMargin) …
     ASSERT_LE(bound, sampled + 1e-12) << "trial " << trial << ": " << bound - sampled;
     // … and close to it: a grid step, or |p1 − p0| sin θ < 2e-6 for nearly parallel segments.

@@ -62,30 +62,38 @@ inline Capsule bounding_capsule(const Shape& shape) {
 
 inline Capsule transformed(const Eigen::Isometry3d& T, const Capsule& c) { return {T * c.a, T * c.b, c.radius, c.half_length}; }
 
-/// Distance from point p to the segment a → b.
-inline double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+/// Squared distance from point p to the segment a → b. (The culls compare squares: a square root
+/// per test is a good part of their time.)
+inline double point_segment_distance_squared(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const Eigen::Vector3d d = b - a;
   const double length2 = d.squaredNorm();
   const double t = length2 > 0 ? std::clamp((p - a).dot(d) / length2, 0.0, 1.0) : 0.0;
-  return (a + t * d - p).norm();
+  return (a + t * d - p).squaredNorm();
 }
 
-/// A lower bound on the distance between segments p0 → p1 and q0 → q1. It is the distance, up to
-/// rounding, from the clamped minimisation of |p(s) − q(t)|² over s, t ∈ [0, 1], except for nearly
-/// parallel segments (sin θ < 1e-6), where that minimisation loses its precision: there it is the
-/// nearest endpoint-to-segment distance less |p1 − p0| sin θ, which the true distance cannot be below.
-inline double segment_distance_lower_bound(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
-                                           const Eigen::Vector3d& q1) {
+/// Distance from point p to the segment a → b.
+inline double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::sqrt(point_segment_distance_squared(p, a, b));
+}
+
+/// The square of a lower bound (≥ 0) on the distance between segments p0 → p1 and q0 → q1. The
+/// bound is the distance, up to rounding, from the clamped minimisation of |p(s) − q(t)|² over s, t
+/// ∈ [0, 1], except for nearly parallel segments (sin θ < 1e-6), where that minimisation loses its
+/// precision: there it is the nearest endpoint-to-segment distance less |p1 − p0| sin θ, which the
+/// true distance cannot be below.
+inline double segment_distance_lower_bound_squared(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                                                   const Eigen::Vector3d& q0, const Eigen::Vector3d& q1) {
   const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
   const double a = d1.squaredNorm(), e = d2.squaredNorm();
-  if (a == 0.0) return point_segment_distance(p0, q0, q1);
-  if (e == 0.0) return point_segment_distance(q0, p0, p1);
+  if (a == 0.0) return point_segment_distance_squared(p0, q0, q1);
+  if (e == 0.0) return point_segment_distance_squared(q0, p0, p1);
   const double b = d1.dot(d2), c = d1.dot(r), f = d2.dot(r);
   const double denominator = a * e - b * b;  // a e sin²θ
   if (denominator <= 1e-12 * a * e) {
     const double nearest_end = std::min({point_segment_distance(p0, q0, q1), point_segment_distance(p1, q0, q1),
                                          point_segment_distance(q0, p0, p1), point_segment_distance(q1, p0, p1)});
-    return nearest_end - std::sqrt(std::max(denominator, 0.0) / e);
+    const double bound = nearest_end - std::sqrt(std::max(denominator, 0.0) / e);
+    return bound > 0 ? bound * bound : 0.0;
   }
   double s = std::clamp((b * f - c * e) / denominator, 0.0, 1.0);
   double t = (b * s + f) / e;
@@ -96,7 +104,7 @@ inline double segment_distance_lower_bound(const Eigen::Vector3d& p0, const Eige
     t = 1.0;
     s = std::clamp((b - c) / a, 0.0, 1.0);
   }
-  return (p0 + s * d1 - (q0 + t * d2)).norm();
+  return (p0 + s * d1 - (q0 + t * d2)).squaredNorm();
 }
 
 /// Two capsules are apart, with kCullMargin to spare. Their bounding spheres first: most pairs of
@@ -106,7 +114,7 @@ inline bool capsules_apart(const Capsule& x, const Capsule& y) {
   const double spheres = reach + x.half_length + y.half_length;
   if (((x.a + x.b) - (y.a + y.b)).squaredNorm() > 4 * spheres * spheres) return true;
   if (x.half_length == 0.0 && y.half_length == 0.0) return false;  // two balls: that was exact
-  return segment_distance_lower_bound(x.a, x.b, y.a, y.b) > reach;
+  return segment_distance_lower_bound_squared(x.a, x.b, y.a, y.b) > reach * reach;
 }
 
 /// A box (full sides `size`) placed by T_world_box; its inverse is kept for point queries.
@@ -116,11 +124,13 @@ struct PlacedBox {
 };
 
 /// A capsule and a box are apart, with kCullMargin to spare: the distance from the capsule's
-/// midpoint to the box, less half its length, bounds the segment's distance to the box from below.
+/// midpoint to the box, less half its length, bounds the segment's distance to the box from below
+/// (compared as squares: outside − half_length > radius + margin ⟺ outside² > (radius + margin + half_length)²).
 inline bool capsule_box_apart(const Capsule& x, const PlacedBox& box) {
   const Eigen::Vector3d mid = box.T_box_world * ((x.a + x.b) / 2);
-  const double outside = (mid.cwiseAbs() - box.half).cwiseMax(0.0).norm();
-  return outside - (x.b - x.a).norm() / 2 > x.radius + kCullMargin;
+  const double outside2 = (mid.cwiseAbs() - box.half).cwiseMax(0.0).squaredNorm();
+  const double reach = x.radius + kCullMargin + x.half_length;
+  return outside2 > reach * reach;
 }
 
 }  // namespace advplan::detail

@@ -168,8 +168,8 @@ struct CollisionWorld::Impl {
       for (const Obstacle* obstacle : obstacle_list) {
         const auto& c = obstacle->capsule;
         // A link of one shape has that shape's own tests, at least as tight, next.
-        if (link_balls[k].shapes.size() > 1 &&
-            detail::point_segment_distance(ws.link_centres[k], c.a, c.b) > link_balls[k].radius + c.radius + detail::kCullMargin) {
+        const double reach = link_balls[k].radius + c.radius + detail::kCullMargin;
+        if (link_balls[k].shapes.size() > 1 && detail::point_segment_distance_squared(ws.link_centres[k], c.a, c.b) > reach * reach) {
           continue;
         }
         if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, pose, request)) return true;
