@@ -301,6 +301,9 @@ TEST(BoundingVolumes, PandaAgreesWithFcl) {
       world->add_obstacle("shelf", Shape::box(0.3, 0.6, 0.3), at(0.55, 0, 0.5));
       world->add_obstacle("wall", Shape::box(0.05, 1.2, 1.0), at(-0.45, 0, 0.5));
       world->add_obstacle("ball", Shape::sphere(0.12), at(0.3, 0.4, 0.6));
+      Eigen::Isometry3d turned = at(0.2, -0.45, 0.35);  // off the axes: the box tests in its own frame
+      turned.rotate(Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, -1, 2).normalized()));
+      world->add_obstacle("turned box", Shape::box(0.25, 0.1, 0.3), turned);
     }
     SCOPED_TRACE(urdf);
     expect_culling_agrees(*worlds[0], *worlds[1], std::string(urdf) == "panda.urdf" ? 150 : 600);

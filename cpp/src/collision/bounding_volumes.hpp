@@ -123,14 +123,19 @@ struct PlacedBox {
   Eigen::Vector3d half;
 };
 
-/// A capsule and a box are apart, with kCullMargin to spare: the distance from the capsule's
-/// midpoint to the box, less half its length, bounds the segment's distance to the box from below
-/// (compared as squares: outside − half_length > radius + margin ⟺ outside² > (radius + margin + half_length)²).
-inline bool capsule_box_apart(const Capsule& x, const PlacedBox& box) {
-  const Eigen::Vector3d mid = box.T_box_world * ((x.a + x.b) / 2);
-  const double outside2 = (mid.cwiseAbs() - box.half).cwiseMax(0.0).squaredNorm();
-  const double reach = x.radius + kCullMargin + x.half_length;
+/// A ball and a box are apart, with kCullMargin to spare (compared as squares: the centre's
+/// distance to the box against radius + margin).
+inline bool ball_box_apart(const Eigen::Vector3d& centre, double radius, const PlacedBox& box) {
+  const Eigen::Vector3d local = box.T_box_world * centre;
+  const double outside2 = (local.cwiseAbs() - box.half).cwiseMax(0.0).squaredNorm();
+  const double reach = radius + kCullMargin;
   return outside2 > reach * reach;
+}
+
+/// A capsule and a box are apart, with kCullMargin to spare: the ball about the capsule's midpoint
+/// that holds it (radius + half its length) is.
+inline bool capsule_box_apart(const Capsule& x, const PlacedBox& box) {
+  return ball_box_apart((x.a + x.b) / 2, x.radius + x.half_length, box);
 }
 
 }  // namespace advplan::detail

@@ -168,9 +168,14 @@ struct CollisionWorld::Impl {
       for (const Obstacle* obstacle : obstacle_list) {
         const auto& c = obstacle->capsule;
         // A link of one shape has that shape's own tests, at least as tight, next.
-        const double reach = link_balls[k].radius + c.radius + detail::kCullMargin;
-        if (link_balls[k].shapes.size() > 1 && detail::point_segment_distance_squared(ws.link_centres[k], c.a, c.b) > reach * reach) {
-          continue;
+        if (link_balls[k].shapes.size() > 1) {
+          // A box's capsule holds the box: against the box itself the test is tighter.
+          if (obstacle->shape.type == ShapeType::Box) {
+            if (detail::ball_box_apart(ws.link_centres[k], link_balls[k].radius, obstacle->box)) continue;
+          } else {
+            const double reach = link_balls[k].radius + c.radius + detail::kCullMargin;
+            if (detail::point_segment_distance_squared(ws.link_centres[k], c.a, c.b) > reach * reach) continue;
+          }
         }
         if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, pose, request)) return true;
       }
