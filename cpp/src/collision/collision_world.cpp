@@ -67,6 +67,9 @@ bool stop_at_first_contact(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, v
   return *found;
 }
 
+/// CollisionWorkspace::posed's bits.
+constexpr char kCapsulePlaced = 1, kObjectPosed = 2;
+
 }  // namespace
 
 class CollisionWorkspace {
@@ -75,7 +78,8 @@ class CollisionWorkspace {
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> objects;  ///< one per robot shape
   std::vector<detail::Capsule> capsules;                          ///< per robot shape, in the model frame
   std::vector<Eigen::Vector3d> link_centres;                      ///< per LinkBall, in the model frame
-  std::vector<char> posed;                                        ///< objects[i] is posed for the current state
+  /// Per robot shape, what is placed for the current state: kCapsulePlaced, kObjectPosed (bits).
+  std::vector<char> posed;
   Eigen::VectorXd scratch;                                        ///< an interpolated state
 };
 
@@ -143,8 +147,8 @@ struct CollisionWorld::Impl {
   }
 
   /// Whether the robot at q collides, for a q within the limits. With bounding volumes, FK places
-  /// only the shapes' capsules; an FCL object is posed, and FCL asked, only for pairs the bounding
-  /// volumes cannot separate. Without, every shape is posed and FCL's broadphase sees every pair.
+  /// the links' balls, and a shape's capsule only where its link's ball cannot settle the question;
+  /// an FCL object is posed, and FCL asked, only for pairs the bounding volumes cannot separate. Without, every shape is posed and FCL's broadphase sees every pair.
   bool collides(const RobotModel& robot, const CollisionSettings& settings, const Eigen::Ref<const Eigen::VectorXd>& q,
                 CollisionWorkspace& ws) const {
     if (!settings.bounding_volumes) {
@@ -152,16 +156,22 @@ struct CollisionWorld::Impl {
       return posed_robot_collides(settings, ws);
     }
     robot.forward_kinematics_unchecked(q, ws.fk);
-    for (std::size_t i = 0; i < robot_shapes.size(); ++i) {
-      ws.capsules[i] = detail::transformed(ws.fk.T_model_link[robot_shapes[i].link], robot_shapes[i].capsule_in_link);
-      ws.posed[i] = 0;
-    }
+    std::fill(ws.posed.begin(), ws.posed.end(), 0);
     for (std::size_t k = 0; k < link_balls.size(); ++k) ws.link_centres[k] = ws.fk.T_model_link[link_balls[k].link] * link_balls[k].centre;
+    // Capsules and FCL objects are placed when first asked for: most links' balls rule out every
+    // obstacle and every other link, and their shapes are then never looked at.
+    const auto capsule = [&](std::size_t i) -> const detail::Capsule& {
+      if (!(ws.posed[i] & kCapsulePlaced)) {
+        ws.capsules[i] = detail::transformed(ws.fk.T_model_link[robot_shapes[i].link], robot_shapes[i].capsule_in_link);
+        ws.posed[i] |= kCapsulePlaced;
+      }
+      return ws.capsules[i];
+    };
     const auto pose = [&](std::size_t i) {
-      if (ws.posed[i]) return;
+      if (ws.posed[i] & kObjectPosed) return;
       ws.objects[i]->setTransform(ws.fk.T_model_link[robot_shapes[i].link] * robot_shapes[i].T_link_shape);
       ws.objects[i]->computeAABB();
-      ws.posed[i] = 1;
+      ws.posed[i] |= kObjectPosed;
     };
     fcl::CollisionRequestd request;
     for (std::size_t k = 0; k < link_balls.size(); ++k) {
@@ -177,7 +187,7 @@ struct CollisionWorld::Impl {
             if (detail::point_segment_distance_squared(ws.link_centres[k], c.a, c.b) > reach * reach) continue;
           }
         }
-        if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, pose, request)) return true;
+        if (shapes_collide_with(link_balls[k].shapes, *obstacle, ws, capsule, pose, request)) return true;
       }
     }
     if (settings.self_collision) {
@@ -187,7 +197,7 @@ struct CollisionWorld::Impl {
           continue;
         }
         for (const auto& [a, b] : pair.shape_pairs) {
-          if (detail::capsules_apart(ws.capsules[a], ws.capsules[b])) continue;
+          if (detail::capsules_apart(capsule(a), capsule(b))) continue;
           pose(a);
           pose(b);
           if (!ws.objects[a]->getAABB().overlap(ws.objects[b]->getAABB())) continue;
@@ -200,14 +210,15 @@ struct CollisionWorld::Impl {
     return false;
   }
 
-  /// Whether one of `shapes` (their capsules posed in ws) touches the obstacle: their own bounding
-  /// volumes first, then FCL.
-  template <class Pose>
-  bool shapes_collide_with(const std::vector<int>& shapes, const Obstacle& obstacle, CollisionWorkspace& ws, const Pose& pose,
-                           const fcl::CollisionRequestd& request) const {
+  /// Whether one of `shapes` touches the obstacle: their own bounding volumes (capsule(i)) first,
+  /// then FCL (after pose(i)).
+  template <class PlaceCapsule, class Pose>
+  bool shapes_collide_with(const std::vector<int>& shapes, const Obstacle& obstacle, CollisionWorkspace& ws,
+                           const PlaceCapsule& capsule, const Pose& pose, const fcl::CollisionRequestd& request) const {
     for (const int i : shapes) {
-      if (detail::capsules_apart(ws.capsules[i], obstacle.capsule)) continue;
-      if (obstacle.shape.type == ShapeType::Box && detail::capsule_box_apart(ws.capsules[i], obstacle.box)) continue;
+      const detail::Capsule& placed = capsule(i);
+      if (detail::capsules_apart(placed, obstacle.capsule)) continue;
+      if (obstacle.shape.type == ShapeType::Box && detail::capsule_box_apart(placed, obstacle.box)) continue;
       pose(i);
       if (!ws.objects[i]->getAABB().overlap(obstacle.object->getAABB())) continue;
       // In the order FCL's broadphase passes the pair (obstacle first): at a touching contact the
