@@ -12,17 +12,26 @@
 
 using advplan::detail::NearestNeighbors;
 
+namespace sk = advplan::scan_kernels;
+
+/// `blocks` blocks of random 7-D nodes in the scan's layout, and a random query.
+struct RandomBlocks {
+  static constexpr int dof = 7;
+  std::vector<double> data, query;
+  RandomBlocks(std::size_t blocks, std::uint64_t seed) : data(blocks * dof * sk::kLanes), query(dof) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-3, 3);
+    for (auto& x : data) x = u(rng);
+    for (auto& x : query) x = u(rng);
+  }
+};
+
 // Every scan kernel the CPU runs gives the squared distances of a plain loop, to the bit (so a seeded
 // plan does not depend on the CPU); an unknown name is refused.
 TEST(ScanKernels, EveryVariantGivesThePlainLoopsBits) {
-  namespace sk = advplan::scan_kernels;
-  const int dof = 7;
+  const int dof = RandomBlocks::dof;
   const std::size_t blocks = 37;
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(-3, 3);
-  std::vector<double> data(blocks * dof * sk::kLanes), query(dof);
-  for (auto& x : data) x = u(rng);
-  for (auto& x : query) x = u(rng);
+  auto [data, query] = RandomBlocks(blocks, 5);
   int count = 0;
   const char* const* names = sk::available(&count);
   ASSERT_GT(count, 0);
@@ -48,14 +57,9 @@ TEST(ScanKernels, EveryVariantGivesThePlainLoopsBits) {
 // (the bits above) is below the limit, in index order, with those distances; limits on nodes' own
 // distances try lanes on both sides of each, and an infinite one every lane but the unused.
 TEST(ScanKernels, EveryVariantKeepsThePlainLoopsNodesWithinARadius) {
-  namespace sk = advplan::scan_kernels;
-  const int dof = 7;
+  const int dof = RandomBlocks::dof;
   const std::size_t blocks = 41;
-  std::mt19937_64 rng(6);
-  std::uniform_real_distribution<double> u(-3, 3);
-  std::vector<double> data(blocks * dof * sk::kLanes), query(dof);
-  for (auto& x : data) x = u(rng);
-  for (auto& x : query) x = u(rng);
+  auto [data, query] = RandomBlocks(blocks, 6);
   const std::size_t nodes = blocks * sk::kLanes - 3;  // the last block's last lanes unused (+∞), as the planner leaves them
   for (int d = 0; d < dof; ++d) {
     for (std::size_t node = nodes; node < blocks * sk::kLanes; ++node) {
@@ -91,41 +95,6 @@ TEST(ScanKernels, EveryVariantKeepsThePlainLoopsNodesWithinARadius) {
       }
     }
   }
-}
-
-// Radii on a node's own distance: the node is out (strictly within) until the radius squares past it.
-TEST(NearestNeighbors, RadiusOnANodesDistanceKeepsTheStrictTest) {
-  const int dof = 7;
-  std::vector<double> states;
-  NearestNeighbors nn(states, dof);
-  std::mt19937_64 rng(8);
-  std::uniform_real_distribution<double> u(-3, 3);
-  const std::size_t n = 3000;
-  for (std::size_t m = 0; m < n; ++m) {
-    for (int i = 0; i < dof; ++i) states.push_back(u(rng));
-    nn.add(m);
-  }
-  std::vector<double> query(dof);
-  for (auto& x : query) x = u(rng);
-  std::vector<double> squared(n);
-  for (std::size_t m = 0; m < n; ++m) {
-    for (int i = 0; i < dof; ++i) squared[m] += (states[m * dof + i] - query[i]) * (states[m * dof + i] - query[i]);
-  }
-  std::vector<std::size_t> found;
-  int boundaries = 0;
-  for (std::size_t on = 0; on < n; on += 37) {
-    for (double radius = std::nextafter(std::sqrt(squared[on]), 0.0), steps = 0; steps < 4; radius = std::nextafter(radius, 10.0), ++steps) {
-      const double limit = radius * radius;
-      nn.within_radius(query.data(), radius, found);
-      std::vector<std::size_t> expected;
-      for (std::size_t m = 0; m < n; ++m) {
-        if (squared[m] < limit) expected.push_back(m);
-      }
-      ASSERT_EQ(found, expected) << "radius " << radius << " on node " << on;
-      boundaries += limit == squared[on];
-    }
-  }
-  EXPECT_GT(boundaries, 0);  // some radius squared to exactly a node's distance
 }
 
 // The scan and the k-d tree must give the same answers: grown past kScanNearest, with radii that

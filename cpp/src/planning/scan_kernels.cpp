@@ -25,20 +25,12 @@ BlockDistances find(const char* name) { return simd::find_kernel(kVariants, name
 BlocksWithin find_within(const char* name) { return simd::find_kernel(kWithinVariants, name); }
 
 BlockDistances fastest() {
-  static const BlockDistances kernel = [] {
-    int count = 0;
-    const char* const* names = available(&count);
-    return count > 0 ? find(names[0]) : nullptr;
-  }();
+  static const BlockDistances kernel = simd::fastest_kernel(kVariants);
   return kernel;
 }
 
 BlocksWithin fastest_within() {
-  static const BlocksWithin kernel = [] {
-    int count = 0;
-    const char* const* names = available(&count);
-    return count > 0 ? find_within(names[0]) : nullptr;
-  }();
+  static const BlocksWithin kernel = simd::fastest_kernel(kWithinVariants);
   return kernel;
 }
 

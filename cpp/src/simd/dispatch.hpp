@@ -37,6 +37,16 @@ const char* const* supported_names(const Variant<Kernel> (&table)[N], int* count
   return names;
 }
 
+/// The first variant in the table this CPU runs — the fastest, as tables list them fastest first;
+/// null if it runs none.
+template <class Kernel, std::size_t N>
+Kernel fastest_kernel(const Variant<Kernel> (&table)[N]) {
+  for (const auto& v : table) {
+    if (v.supported()) return v.kernel;
+  }
+  return nullptr;
+}
+
 /// The kernel of the named variant; null for an unknown name or one this CPU cannot run.
 template <class Kernel, std::size_t N>
 Kernel find_kernel(const Variant<Kernel> (&table)[N], const char* name) {
