@@ -472,6 +472,12 @@ bool CollisionWorld::is_motion_valid_from_valid(const Eigen::Ref<const Eigen::Ve
                                                 CollisionWorkspace& ws, long long& states_checked) const {
   ++states_checked;
   if (!is_valid_unchecked(b, ws)) return false;
+  return is_motion_valid_between_valid(a, b, resolution, ws, states_checked);
+}
+
+bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
+                                                   const Eigen::Ref<const Eigen::VectorXd>& b, double resolution,
+                                                   CollisionWorkspace& ws, long long& states_checked) const {
   const double length = (b - a).norm();
   const auto n = static_cast<long long>(std::ceil(length / resolution));
   if (n <= 1) return true;

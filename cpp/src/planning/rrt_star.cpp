@@ -175,10 +175,15 @@ class Solver {
 
   double uniform01() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
   void sample(Eigen::VectorXd& out);
-  bool motion_valid(const Eigen::Ref<const Eigen::VectorXd>& from, const Eigen::Ref<const Eigen::VectorXd>& to) {
+  /// Whether the motion from a valid state to `to` is valid; `to` is checked unless it is known
+  /// valid (a tree node, or q_new_ once extend() has checked it).
+  bool motion_valid(const Eigen::Ref<const Eigen::VectorXd>& from, const Eigen::Ref<const Eigen::VectorXd>& to,
+                    bool to_known_valid = false) {
     ScopedTimer timer(result_.stats.time_collision_s);
     ++result_.stats.motion_checks;
-    return world_.is_motion_valid_from_valid(from, to, s_.resolution, *ws_, result_.stats.states_checked);
+    auto& checked = result_.stats.states_checked;
+    return to_known_valid ? world_.is_motion_valid_between_valid(from, to, s_.resolution, *ws_, checked)
+                          : world_.is_motion_valid_from_valid(from, to, s_.resolution, *ws_, checked);
   }
   /// Appends prefix root → node (+ the extra state, if given) to batch_.
   void push_prefix(int node, const double* extra_state, const double* extra_feature);
@@ -579,7 +584,7 @@ int Solver::choose_parent() {
     // node: that one's motion is valid, so the search never passes it.
     const auto try_slot = [&](int slot) {
       const int n = static_cast<int>(neighbours_[slot]);
-      const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_);
+      const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_, true);
       motion_known_[slot] = valid ? 1 : 2;
       return valid;
     };
@@ -642,7 +647,7 @@ int Solver::cheapest_valid_slot_bounded() {
     const double floor = next < k ? lower_[order_[next]] : std::numeric_limits<double>::infinity();
     if (best >= 0 && candidate_cost_[best] < floor) {
       const int n = static_cast<int>(neighbours_[best]);
-      const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_);
+      const bool valid = n == static_cast<int>(near_) || motion_valid(tree_.q(n), q_new_, true);
       motion_known_[best] = valid ? 1 : 2;
       if (valid) return best;
       continue;
@@ -714,7 +719,7 @@ void Solver::rewire(int node) {
     }
     if (!(rewire_cost_[i] < tree_.cost[n] - 1e-12)) continue;
     const int slot = slots_[i];
-    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n)) ? 1 : 2;
+    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n), true) ? 1 : 2;
     if (motion_known_[slot] != 1) continue;
     tree_.reparent(n, node);
     tree_.cost[n] = rewire_cost_[i];
@@ -747,7 +752,7 @@ void Solver::rewire_additive(int node) {
       cost = through + edge(node, tree_.state(n), tree_.feature(n));
       if (!(cost < tree_.cost[n] - 1e-12)) continue;
     }
-    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n)) ? 1 : 2;
+    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n), true) ? 1 : 2;
     if (motion_known_[slot] != 1) continue;
     const double delta = cost - tree_.cost[n];
     tree_.reparent(n, node);

@@ -95,6 +95,10 @@ class CollisionWorld {
   /// well-formed, so neither is checked again; adds the number of states checked to `states_checked`.
   bool is_motion_valid_from_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
                                   double resolution, CollisionWorkspace& ws, long long& states_checked) const;
+  /// As is_motion_valid_from_valid, but `b` is known to be valid too (e.g. both are tree nodes): only
+  /// the states between them are checked.
+  bool is_motion_valid_between_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
+                                     double resolution, CollisionWorkspace& ws, long long& states_checked) const;
   /// For planners: validity of a well-formed q (limits and collisions, no argument checks).
   bool is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
 
