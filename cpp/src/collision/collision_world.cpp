@@ -148,7 +148,8 @@ struct CollisionWorld::Impl {
 
   /// Whether the robot at q collides, for a q within the limits. With bounding volumes, FK places
   /// the links' balls, and a shape's capsule only where its link's ball cannot settle the question;
-  /// an FCL object is posed, and FCL asked, only for pairs the bounding volumes cannot separate. Without, every shape is posed and FCL's broadphase sees every pair.
+  /// an FCL object is posed, and FCL asked, only for pairs the bounding volumes cannot separate.
+  /// Without, every shape is posed and FCL's broadphase sees every pair.
   bool collides(const RobotModel& robot, const CollisionSettings& settings, const Eigen::Ref<const Eigen::VectorXd>& q,
                 CollisionWorkspace& ws) const {
     if (!settings.bounding_volumes) {
