@@ -109,7 +109,7 @@ class NearestNeighbors {
 
   /// Every node within `radius` (strictly), in index order.
   void within_radius(const double* query, double radius, std::vector<std::size_t>& out) {
-    if (scan_within(query, radius)) {
+    if (collect_within(query, radius)) {
       out.assign(found_.begin(), found_.end());
       return;
     }
@@ -119,7 +119,7 @@ class NearestNeighbors {
 
   /// The at most k nearest nodes within `radius` (strictly), nearest first (ties by index).
   void nearest_within_radius(const double* query, double radius, std::size_t k, std::vector<std::size_t>& out) {
-    if (scan_within(query, radius)) {
+    if (collect_within(query, radius)) {
       matches_.clear();
       for (std::size_t j = 0; j < found_.size(); ++j) matches_.emplace_back(squared_[j], found_[j]);
     }
@@ -137,10 +137,10 @@ class NearestNeighbors {
     for (std::size_t b = 0; b < block_count; ++b) visit(b * kLanes, scanned_squared_.data() + b * kLanes);
   }
 
-  /// Every node within `radius`: true when the scan found them (found_ ← their indices, squared_ ←
-  /// their squared distances, in index order), false when the k-d tree did (matches_ ← (squared
-  /// distance, index), in its order).
-  bool scan_within(const double* query, double radius) {
+  /// Every node within `radius`, by the scan or the k-d tree: true when the scan found them (found_ ←
+  /// their indices, squared_ ← their squared distances, in index order), false when the k-d tree did
+  /// (matches_ ← (squared distance, index), in its order).
+  bool collect_within(const double* query, double radius) {
     const double limit = radius * radius;
     // The previous query's share of the tree predicts this one's (the radius changes slowly).
     const bool scanned = previous_matches_ * kScanShare >= previous_size_;
