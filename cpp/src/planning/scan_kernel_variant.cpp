@@ -16,20 +16,6 @@ namespace advplan::scan_kernels::ADVPLAN_SCAN_VARIANT {
 
 namespace {
 
-#if !defined(__AVX2__)
-/// sum[lane] ← Σ_d (block[d · kLanes + lane] − query[d])², dimension by dimension.
-void distances_of_block(const double* block, int dof, const double* query, double* sum) {
-  for (int lane = 0; lane < kLanes; ++lane) sum[lane] = 0.0;
-  for (int d = 0; d < dof; ++d) {
-    const double q = query[d];
-    for (int lane = 0; lane < kLanes; ++lane) {
-      const double delta = block[d * kLanes + lane] - q;
-      sum[lane] += delta * delta;
-    }
-  }
-}
-#endif
-
 #if defined(__AVX2__)
 static_assert(kLanes == 8, "a block is two vectors of four doubles");
 
@@ -47,6 +33,7 @@ void distances_of_block(const double* block, int dof, const double* query, __m25
     high = _mm256_add_pd(high, _mm256_mul_pd(delta_high, delta_high));
   }
 }
+
 /// For each 8-bit mask, the lanes of its set bits in order (the indices' compaction), and for each
 /// 4-bit mask the 32-bit halves of the doubles of its set lanes (the distances' compaction).
 struct CompressTables {
@@ -80,6 +67,18 @@ int compress_into(__m256d values, int mask, double* out) {
   const __m256i halves = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompress.halves[mask]));
   _mm256_storeu_pd(out, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(values), halves)));
   return __builtin_popcount(static_cast<unsigned>(mask));
+}
+#else
+/// sum[lane] ← Σ_d (block[d · kLanes + lane] − query[d])², dimension by dimension.
+void distances_of_block(const double* block, int dof, const double* query, double* sum) {
+  for (int lane = 0; lane < kLanes; ++lane) sum[lane] = 0.0;
+  for (int d = 0; d < dof; ++d) {
+    const double q = query[d];
+    for (int lane = 0; lane < kLanes; ++lane) {
+      const double delta = block[d * kLanes + lane] - q;
+      sum[lane] += delta * delta;
+    }
+  }
 }
 #endif
 
