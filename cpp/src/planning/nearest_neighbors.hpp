@@ -110,7 +110,7 @@ class NearestNeighbors {
   /// Every node within `radius` (strictly), in index order.
   void within_radius(const double* query, double radius, std::vector<std::size_t>& out) {
     if (collect_within(query, radius)) {
-      out.assign(found_.begin(), found_.end());
+      out.assign(scan_index_.begin(), scan_index_.begin() + static_cast<std::ptrdiff_t>(squared_.size()));
       return;
     }
     std::sort(matches_.begin(), matches_.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
@@ -121,7 +121,7 @@ class NearestNeighbors {
   void nearest_within_radius(const double* query, double radius, std::size_t k, std::vector<std::size_t>& out) {
     if (collect_within(query, radius)) {
       matches_.clear();
-      for (std::size_t j = 0; j < found_.size(); ++j) matches_.emplace_back(squared_[j], found_[j]);
+      for (std::size_t j = 0; j < squared_.size(); ++j) matches_.emplace_back(squared_[j], scan_index_[j]);
     }
     keep_nearest(k, out);
   }
@@ -137,9 +137,9 @@ class NearestNeighbors {
     for (std::size_t b = 0; b < block_count; ++b) visit(b * kLanes, scanned_squared_.data() + b * kLanes);
   }
 
-  /// Every node within `radius`, by the scan or the k-d tree: true when the scan found them (found_ ←
-  /// their indices, squared_ ← their squared distances, in index order), false when the k-d tree did
-  /// (matches_ ← (squared distance, index), in its order).
+  /// Every node within `radius`, by the scan or the k-d tree: true when the scan found them
+  /// (scan_index_[0 … n) ← their indices, squared_ ← their n squared distances, in index order),
+  /// false when the k-d tree did (matches_ ← (squared distance, index), in its order).
   bool collect_within(const double* query, double radius) {
     const double limit = radius * radius;
     // The previous query's share of the tree predicts this one's (the radius changes slowly).
@@ -158,7 +158,6 @@ class NearestNeighbors {
     scan_index_.resize(block_count * kLanes);
     squared_.resize(block_count * kLanes);
     const std::size_t found = within_kernel_(blocks_.data(), block_count, adaptor_.dof, query, limit, scan_index_.data(), squared_.data());
-    found_.assign(scan_index_.begin(), scan_index_.begin() + static_cast<std::ptrdiff_t>(found));
     squared_.resize(found);
     previous_matches_ = found;
     return true;
@@ -204,8 +203,7 @@ class NearestNeighbors {
   scan_kernels::BlockDistances distances_kernel_ = scan_kernels::fastest();
   scan_kernels::BlocksWithin within_kernel_ = scan_kernels::fastest_within();
   mutable std::vector<double> scanned_squared_;  ///< the scan's squared distances, kLanes per block
-  std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer (room for every lane)
-  std::vector<std::size_t> found_;         ///< … of which the nodes found
+  std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer, squared_.size() nodes (room for every lane)
   std::vector<std::size_t> indices_;
   std::vector<double> squared_;  ///< of the last answer, aligned with it
   std::vector<std::pair<std::size_t, double>> tree_matches_;
