@@ -64,6 +64,7 @@ add_library(advplan_core STATIC
   cpp/src/model/robot_model.cpp
   cpp/src/model/srdf.cpp
   cpp/src/model/urdf_loader.cpp
+  cpp/src/collision/batch_cull.cpp
   cpp/src/collision/collision_world.cpp
   cpp/src/kinematics/inverse_kinematics.cpp
   cpp/src/motion/motion_encoder.cpp
@@ -91,9 +92,11 @@ endfunction()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set(ADVPLAN_CONV_VARIANTS v2 v3 v4)
   set(ADVPLAN_SCAN_VARIANTS v2 v3)  # AVX-512 measured no faster on the scan than AVX2
+  set(ADVPLAN_CULL_VARIANTS v2 v3)  # four doubles per call: one AVX2 vector
 else()
   set(ADVPLAN_CONV_VARIANTS generic)
   set(ADVPLAN_SCAN_VARIANTS generic)
+  set(ADVPLAN_CULL_VARIANTS generic)
 endif()
 # The discriminator's convolutions (cpp/src/nn/conv_kernels.hpp), each variant with its floats per vector.
 foreach(variant ${ADVPLAN_CONV_VARIANTS})
@@ -109,6 +112,14 @@ endforeach()
 # The neighbour scan's distance loop (cpp/src/planning/scan_kernels.hpp).
 foreach(variant ${ADVPLAN_SCAN_VARIANTS})
   advplan_kernel_variant(advplan_scan cpp/src/planning/scan_kernel_variant.cpp ${variant} ADVPLAN_SCAN_VARIANT=${variant})
+endforeach()
+# The bounding-volume culls for several states at once (cpp/src/collision/batch_cull.hpp).
+foreach(variant ${ADVPLAN_CULL_VARIANTS})
+  advplan_kernel_variant(advplan_cull cpp/src/collision/batch_cull_variant.cpp ${variant} ADVPLAN_CULL_VARIANT=${variant})
+  # Four doubles are wider than SSE's registers; they pass only between this file's own functions,
+  # so the calling convention GCC warns of is nobody's. Fused multiply-adds where the level has
+  # them: the culls keep a micron to spare, so their last bits are free to differ.
+  target_compile_options(advplan_cull_${variant} PRIVATE -Wno-psabi -ffp-contract=fast)
 endforeach()
 target_include_directories(advplan_core
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include

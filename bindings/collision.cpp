@@ -142,6 +142,28 @@ several times faster; False sends every pair through FCL's broadphase (the refer
           py::arg("q"),
           "Validity of q (dof,) → bool, or of each row of q (N, dof) → (N,) bool array.")
       .def(
+          "proven_free",
+          [](const CollisionWorld& w, const ArrayD& q) {
+            const py::ssize_t dof = w.robot().dof();
+            if (q.ndim() != 2) shape_error("q", "(N, " + std::to_string(dof) + ")", q);
+            const auto configs = as_matrix(q, "q", dof);
+            py::array_t<bool> out(configs.rows());
+            bool* data = out.mutable_data();
+            {
+              py::gil_scoped_release release;
+              w.proven_free_batch(configs, data);
+            }
+            return out;
+          },
+          py::arg("q"),
+          R"doc(What the bounding volumes alone prove of each row of q (N, dof), within the limits: True,
+free; False proves nothing. Several rows at a time in SIMD lanes — the fast path of is_valid and
+of motion checks, which send the rows it leaves to their one-state check.)doc")
+      .def_static("available_batch_kernels", &CollisionWorld::available_batch_kernels,
+                  "The SIMD variants of proven_free this CPU runs, fastest first.")
+      .def("use_batch_kernel", &CollisionWorld::use_batch_kernel, py::arg("name"),
+           "Use the named variant of proven_free (default: the fastest); not while queries run.")
+      .def(
           "is_motion_valid",
           [](const CollisionWorld& w, const ArrayD& a, const ArrayD& b, double resolution) {
             const py::ssize_t dof = w.robot().dof();

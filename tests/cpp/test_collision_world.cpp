@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <numbers>
 #include <random>
 
@@ -257,17 +259,22 @@ std::unique_ptr<CollisionWorld> arm_among_shapes(bool bounding_volumes) {
 }
 
 /// Random states, and states within 1e-6 rad of where the validity flips along random motions
-/// (where a bounding volume that cuts too close would show), checked and motion-checked by both.
-void expect_culling_agrees(const CollisionWorld& culled, const CollisionWorld& reference, int n) {
+/// (where a bounding volume that cuts too close would show), checked one by one, in batches and
+/// motion-checked by both, with each of the batch culls' variants; what those prove free is free.
+void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& reference, int n) {
   const RobotModel& robot = culled.robot();
   const Eigen::MatrixXd Q = random_configs(robot, 2 * n, 11);
+  std::vector<Eigen::VectorXd> states;
+  std::vector<bool> valid_state;
+  std::vector<std::pair<int, bool>> motions;  // (i, valid) for the motions from a valid state
   int boundaries = 0, valid = 0;
   for (int i = 0; i < n; ++i) {
     const Eigen::VectorXd a = Q.row(2 * i).transpose(), b = Q.row(2 * i + 1).transpose();
     const bool va = reference.is_valid(a), vb = reference.is_valid(b);
-    ASSERT_EQ(culled.is_valid(a), va) << "row " << 2 * i;
+    states.push_back(a);
+    valid_state.push_back(va);
     valid += va;
-    if (va) ASSERT_EQ(culled.is_motion_valid(a, b, 0.02), reference.is_motion_valid(a, b, 0.02)) << "motion " << i;
+    if (va) motions.emplace_back(i, reference.is_motion_valid(a, b, 0.02));
     if (va == vb) continue;
     double lo = 0, hi = 1;  // lo has a's validity, hi b's
     while ((hi - lo) * (b - a).norm() > 1e-6) {
@@ -275,13 +282,30 @@ void expect_culling_agrees(const CollisionWorld& culled, const CollisionWorld& r
       (reference.is_valid(a + mid * (b - a)) == va ? lo : hi) = mid;
     }
     for (double t : {lo, hi}) {
-      const Eigen::VectorXd q = a + t * (b - a);
-      ASSERT_EQ(culled.is_valid(q), reference.is_valid(q)) << "near the boundary of motion " << i << ", t = " << t;
+      states.push_back(a + t * (b - a));
+      valid_state.push_back(reference.is_valid(states.back()));
     }
     ++boundaries;
   }
   EXPECT_GT(valid, n / 10);
   EXPECT_GT(boundaries, n / 10);
+  Eigen::MatrixXd S(static_cast<Eigen::Index>(states.size()), robot.dof());
+  for (std::size_t k = 0; k < states.size(); ++k) S.row(static_cast<Eigen::Index>(k)) = states[k].transpose();
+  for (const std::string& kernel : CollisionWorld::available_batch_kernels()) {
+    SCOPED_TRACE("batch kernel " + kernel);
+    culled.use_batch_kernel(kernel);
+    std::vector<char> batch(states.size()), proven(states.size());
+    culled.is_valid_batch(S, reinterpret_cast<bool*>(batch.data()));
+    culled.proven_free_batch(S, reinterpret_cast<bool*>(proven.data()));
+    for (std::size_t k = 0; k < states.size(); ++k) {
+      ASSERT_EQ(culled.is_valid(states[k]), valid_state[k]) << "state " << k;
+      ASSERT_EQ(static_cast<bool>(batch[k]), valid_state[k]) << "state " << k << " in a batch";
+      if (proven[k]) ASSERT_TRUE(valid_state[k]) << "state " << k << " proven free, but it collides";
+    }
+    for (const auto& [i, expected] : motions) {
+      ASSERT_EQ(culled.is_motion_valid(Q.row(2 * i).transpose(), Q.row(2 * i + 1).transpose(), 0.02), expected) << "motion " << i;
+    }
+  }
 }
 
 }  // namespace
@@ -307,5 +331,57 @@ TEST(BoundingVolumes, PandaAgreesWithFcl) {
     }
     SCOPED_TRACE(urdf);
     expect_culling_agrees(*worlds[0], *worlds[1], std::string(urdf) == "panda.urdf" ? 150 : 600);
+  }
+}
+
+// The batch culls earn their place: on the Panda's primitive description among boxes, states near
+// random free ones (as along a motion) are mostly proven free by them alone, by every variant.
+// (A kernel that proved nothing would pass every agreement test above; this one would not.)
+TEST(BatchCulls, ProveMostFreeStatesOfThePrimitivePandaFree) {
+  CollisionWorld world(std::make_shared<RobotModel>(advplan::test::load_panda("panda_collision.urdf")));
+  world.add_obstacle("shelf", Shape::box(0.3, 0.6, 0.3), at(0.55, 0, 0.5));
+  world.add_obstacle("wall", Shape::box(0.05, 1.2, 1.0), at(-0.45, 0, 0.5));
+  const Eigen::MatrixXd Q = random_configs(world.robot(), 2000, 5);
+  std::vector<char> valid(Q.rows());
+  world.is_valid_batch(Q, reinterpret_cast<bool*>(valid.data()));
+  Eigen::MatrixXd free_states(0, Q.cols());
+  for (Eigen::Index i = 0; i < Q.rows(); ++i) {
+    if (!valid[i]) continue;
+    free_states.conservativeResize(free_states.rows() + 1, Eigen::NoChange);
+    free_states.row(free_states.rows() - 1) = Q.row(i);
+  }
+  ASSERT_GT(free_states.rows(), 200);
+  for (const std::string& kernel : CollisionWorld::available_batch_kernels()) {
+    world.use_batch_kernel(kernel);
+    std::vector<char> proven(free_states.rows());
+    world.proven_free_batch(free_states, reinterpret_cast<bool*>(proven.data()));
+    const double share = std::count(proven.begin(), proven.end(), 1) / static_cast<double>(proven.size());
+    EXPECT_GT(share, 0.6) << kernel;
+  }
+}
+
+TEST(BatchCulls, BadInputsAndUnknownKernelsAreRefused) {
+  CollisionWorld world(std::make_shared<RobotModel>(advplan::test::load_human_arm()));
+  const auto names = CollisionWorld::available_batch_kernels();
+  ASSERT_FALSE(names.empty());
+  try {
+    world.use_batch_kernel("v9");
+    FAIL() << "v9 accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("no batch kernel 'v9'"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find(names[0]), std::string::npos) << error.what();
+  }
+  std::vector<char> out(3);
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(3, 7);
+  EXPECT_THROW(world.proven_free_batch(Eigen::MatrixXd::Zero(3, 6), reinterpret_cast<bool*>(out.data())), std::invalid_argument);
+  Q(1, 2) = std::nan("");
+  EXPECT_THROW(world.proven_free_batch(Q, reinterpret_cast<bool*>(out.data())), std::invalid_argument);
+  Q(1, 2) = 0;
+  Q(2, 0) = 100;  // outside the limits
+  try {
+    world.proven_free_batch(Q, reinterpret_cast<bool*>(out.data()));
+    FAIL() << "a state outside the limits accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("row 2"), std::string::npos) << error.what();
   }
 }

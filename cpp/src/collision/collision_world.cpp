@@ -18,6 +18,7 @@
 #include <stdexcept>
 
 #include "advplan/error.hpp"
+#include "collision/batch_cull.hpp"
 #include "collision/bounding_volumes.hpp"
 
 namespace advplan {
@@ -81,6 +82,9 @@ class CollisionWorkspace {
   /// Per robot shape, what is placed for the current state: kCapsulePlaced, kObjectPosed (bits).
   std::vector<char> posed;
   Eigen::VectorXd scratch;                                        ///< an interpolated state
+  std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
+  std::vector<double> cull_scratch;                               ///< the batch culls' room
+  std::vector<long long> order;                                   ///< a motion's states, in checking order
 };
 
 void CollisionWorkspaceDeleter::operator()(CollisionWorkspace* ws) const { delete ws; }
@@ -131,6 +135,131 @@ struct CollisionWorld::Impl {
   void list_obstacles() {
     obstacle_list.clear();
     for (const auto& [_, obstacle] : obstacles) obstacle_list.push_back(&obstacle);
+    list_obstacles_for_culls();
+  }
+
+  /// The robot, its balls and pairs and the obstacles as the batch culls read them.
+  struct CullArrays {
+    std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
+        shape_link, obstacle_is_box, pair_ball, pair_shapes_begin, pair_shapes;
+    std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, obstacle_capsule,
+        obstacle_box;
+    batch_cull::Model model;
+  } cull;
+  batch_cull::CertifyFree certify = batch_cull::fastest();
+
+  static void append_pose(std::vector<double>& out, const Eigen::Isometry3d& T) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) out.push_back(T.linear()(i, j));
+    }
+    for (int i = 0; i < 3; ++i) out.push_back(T.translation()[i]);
+  }
+  static void append_capsule(std::vector<double>& out, const detail::Capsule& c) {
+    out.insert(out.end(), {c.a.x(), c.a.y(), c.a.z(), c.b.x(), c.b.y(), c.b.z(), c.radius, c.half_length});
+  }
+
+  /// cull's robot part, from the model, robot_shapes, link_balls and self_link_pairs (once).
+  void list_robot_for_culls(const RobotModel& robot, const CollisionSettings& settings) {
+    auto& c = cull;
+    for (int link = 0; link < robot.num_links(); ++link) {
+      if (link == 0) {  // the root: at the identity, never read
+        c.parent.push_back(-1);
+        c.joint_kind.push_back(batch_cull::kFixed);
+        c.active.push_back(-1);
+        c.held.push_back(0);
+        append_pose(c.origin, Eigen::Isometry3d::Identity());
+        c.origin_rotates.push_back(0);
+        c.axis_index.push_back(-1);
+        c.axis_sign.push_back(1);
+        c.axis.insert(c.axis.end(), {0, 0, 1});
+        continue;
+      }
+      const Joint& joint = robot.joints()[robot.links()[link].parent_joint];
+      c.parent.push_back(joint.parent_link);
+      switch (joint.type) {
+        case JointType::Fixed: c.joint_kind.push_back(batch_cull::kFixed); break;
+        case JointType::Revolute:
+        case JointType::Continuous:
+          c.joint_kind.push_back(joint.axis_index >= 0 ? batch_cull::kRevoluteAboutCoordinateAxis : batch_cull::kRevolute);
+          break;
+        case JointType::Prismatic: c.joint_kind.push_back(batch_cull::kPrismatic); break;
+      }
+      c.active.push_back(joint.active_index);
+      c.held.push_back(joint.held_position);
+      append_pose(c.origin, joint.T_parent_joint);
+      c.origin_rotates.push_back(joint.origin_rotates ? 1 : 0);
+      c.axis_index.push_back(joint.axis_index);
+      c.axis_sign.push_back(joint.axis_sign);
+      c.axis.insert(c.axis.end(), {joint.axis.x(), joint.axis.y(), joint.axis.z()});
+    }
+    for (const auto& ball : link_balls) {
+      c.ball_link.push_back(ball.link);
+      c.ball_centre.insert(c.ball_centre.end(), {ball.centre.x(), ball.centre.y(), ball.centre.z()});
+      c.ball_radius.push_back(ball.radius);
+      c.ball_shapes_begin.push_back(static_cast<int>(c.ball_shapes.size()));
+      c.ball_shapes.insert(c.ball_shapes.end(), ball.shapes.begin(), ball.shapes.end());
+    }
+    c.ball_shapes_begin.push_back(static_cast<int>(c.ball_shapes.size()));
+    for (const auto& shape : robot_shapes) {
+      c.shape_link.push_back(shape.link);
+      append_capsule(c.shape_capsule, shape.capsule_in_link);
+    }
+    for (const auto& pair : self_link_pairs) {
+      c.pair_ball.insert(c.pair_ball.end(), {pair.a, pair.b});
+      c.pair_shapes_begin.push_back(static_cast<int>(c.pair_shapes.size() / 2));
+      for (const auto& [a, b] : pair.shape_pairs) c.pair_shapes.insert(c.pair_shapes.end(), {a, b});
+    }
+    c.pair_shapes_begin.push_back(static_cast<int>(c.pair_shapes.size() / 2));
+    auto& m = c.model;
+    m.dof = robot.dof();
+    m.num_links = robot.num_links();
+    m.parent = c.parent.data();
+    m.joint_kind = c.joint_kind.data();
+    m.active = c.active.data();
+    m.held = c.held.data();
+    m.origin = c.origin.data();
+    m.origin_rotates = c.origin_rotates.data();
+    m.axis_index = c.axis_index.data();
+    m.axis_sign = c.axis_sign.data();
+    m.axis = c.axis.data();
+    m.num_balls = static_cast<int>(link_balls.size());
+    m.ball_link = c.ball_link.data();
+    m.ball_centre = c.ball_centre.data();
+    m.ball_radius = c.ball_radius.data();
+    m.ball_shapes_begin = c.ball_shapes_begin.data();
+    m.ball_shapes = c.ball_shapes.data();
+    m.num_shapes = static_cast<int>(robot_shapes.size());
+    m.shape_link = c.shape_link.data();
+    m.shape_capsule = c.shape_capsule.data();
+    // Self-collision off: no pairs to rule out.
+    m.num_pairs = settings.self_collision ? static_cast<int>(self_link_pairs.size()) : 0;
+    m.pair_ball = c.pair_ball.data();
+    m.pair_shapes_begin = c.pair_shapes_begin.data();
+    m.pair_shapes = c.pair_shapes.data();
+    m.margin = detail::kCullMargin;
+  }
+
+  /// cull's obstacle part, after every change of the obstacles.
+  void list_obstacles_for_culls() {
+    auto& c = cull;
+    c.obstacle_is_box.clear();
+    c.obstacle_capsule.clear();
+    c.obstacle_box.clear();
+    for (const Obstacle* obstacle : obstacle_list) {
+      c.obstacle_is_box.push_back(obstacle->shape.type == ShapeType::Box ? 1 : 0);
+      append_capsule(c.obstacle_capsule, obstacle->capsule);
+      append_pose(c.obstacle_box, obstacle->box.T_box_world);
+      c.obstacle_box.insert(c.obstacle_box.end(), {obstacle->box.half.x(), obstacle->box.half.y(), obstacle->box.half.z()});
+    }
+    c.model.num_obstacles = static_cast<int>(obstacle_list.size());
+    c.model.obstacle_is_box = c.obstacle_is_box.data();
+    c.model.obstacle_capsule = c.obstacle_capsule.data();
+    c.model.obstacle_box = c.obstacle_box.data();
+  }
+
+  /// Bit l set: the batch culls prove state l of ws.batch free (none without bounding volumes).
+  unsigned proven_free(const CollisionSettings& settings, CollisionWorkspace& ws) const {
+    return settings.bounding_volumes ? certify(cull.model, ws.batch.data(), ws.cull_scratch.data()) : 0u;
   }
 
   std::mutex pool_mutex;
@@ -337,6 +466,8 @@ CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, Collisio
   }
   self_link_pairs_.assign(link_pairs.begin(), link_pairs.end());
   impl_->group_by_link();
+  impl_->list_robot_for_culls(model, settings_);
+  impl_->list_obstacles_for_culls();
   impl_->manager.setup();
 }
 
@@ -365,6 +496,7 @@ void CollisionWorld::move_obstacle(const std::string& name, const Eigen::Isometr
   it->second.object->setTransform(T_world_obstacle);
   it->second.object->computeAABB();
   impl_->manager.update(it->second.object.get());
+  impl_->list_obstacles_for_culls();
 }
 
 void CollisionWorld::remove_obstacle(const std::string& name) {
@@ -404,6 +536,8 @@ CollisionWorkspacePtr CollisionWorld::make_workspace() const {
   ws->link_centres.resize(impl_->link_balls.size());
   ws->posed.resize(impl_->robot_shapes.size());
   ws->scratch.resize(robot_->dof());
+  ws->batch.resize(static_cast<std::size_t>(batch_cull::kLanes) * robot_->dof());
+  ws->cull_scratch.resize(batch_cull::scratch_size(impl_->cull.model));
   return ws;
 }
 
@@ -435,15 +569,27 @@ void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, 
                                 std::to_string(robot_->dof()));
   }
   auto ws = borrow_workspace();
+  // Every row's size, numbers and limits first; then the rows within the limits batch_cull::kLanes
+  // at a time through the batch culls, and those they do not prove free one by one.
+  std::vector<Eigen::Index> within;
   Eigen::VectorXd q(robot_->dof());
   for (Eigen::Index i = 0; i < Q.rows(); ++i) {
     q = Q.row(i).transpose();
     try {
-      out[i] = is_valid(q, *ws);
+      robot_->check_configuration(q);
     } catch (const std::invalid_argument& error) {
       throw std::invalid_argument("row " + std::to_string(i) + ": " + error.what());
     }
+    out[i] = robot_->within_limits(q);
+    if (out[i]) within.push_back(i);
   }
+  check_in_batches(
+      within.size(), 0, [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, Q.cols()) = Q.row(within[k]); },
+      [&](std::size_t k, bool is_free) {
+        out[within[k]] = is_free;
+        return true;
+      },
+      *ws);
 }
 
 bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
@@ -484,16 +630,94 @@ bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen:
   if (n <= 1) return true;
   // Interior states i/n, i = 1 … n−1, in van der Corput order: i is visited at the level of its
   // lowest set bit, so the first checks halve the motion, the next quarter it, and so on.
+  std::vector<long long>& order = ws.order;
+  order.clear();
   long long top = 1;
   while (top < n) top <<= 1;
   for (long long stride = top; stride >= 1; stride >>= 1) {
-    for (long long i = stride; i < n; i += 2 * stride) {
-      ws.scratch = a + (b - a) * (static_cast<double>(i) / static_cast<double>(n));
-      ++states_checked;
-      if (impl_->collides(*robot_, settings_, ws.scratch, ws)) return false;
+    for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
+  }
+  // The midpoint alone first: where a motion is likeliest to collide, and a colliding one ends
+  // there without filling a batch's lanes (on the arm, whose motions collide often, batches from
+  // the first state made planning slower).
+  const Eigen::Index dof = a.size();
+  return check_in_batches(
+      order.size(), 1,
+      [&](std::size_t k, double* row) {
+        const double t = static_cast<double>(order[k]) / static_cast<double>(n);
+        for (Eigen::Index d = 0; d < dof; ++d) row[d] = a[d] + (b[d] - a[d]) * t;
+      },
+      [&](std::size_t, bool is_free) {
+        ++states_checked;
+        return is_free;
+      },
+      ws);
+}
+
+template <class Fill, class Take>
+bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
+                                      CollisionWorkspace& ws) const {
+  const int dof = robot_->dof();
+  const std::size_t start = std::min(count, one_by_one);
+  for (std::size_t k = 0; k < start; ++k) {
+    fill(k, ws.batch.data());
+    const bool is_free = !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data(), dof), ws);
+    if (!take(k, is_free)) return false;
+  }
+  for (std::size_t first = start; first < count; first += batch_cull::kLanes) {
+    const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
+    for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + std::min(l, lanes - 1), ws.batch.data() + l * dof);  // unused lanes repeat the last
+    const unsigned proven = impl_->proven_free(settings_, ws);
+    for (int l = 0; l < lanes; ++l) {
+      const bool is_free = (proven >> l & 1u) ||
+                           !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data() + l * dof, dof), ws);
+      if (!take(first + l, is_free)) return false;
     }
   }
   return true;
+}
+
+void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+  if (Q.cols() != robot_->dof()) {
+    throw std::invalid_argument("configurations have " + std::to_string(Q.cols()) + " columns, expected " +
+                                std::to_string(robot_->dof()));
+  }
+  for (Eigen::Index i = 0; i < Q.rows(); ++i) {
+    try {
+      robot_->check_configuration(Q.row(i).transpose());
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("row " + std::to_string(i) + ": " + error.what());
+    }
+    if (!robot_->within_limits(Q.row(i).transpose())) {
+      throw std::invalid_argument("row " + std::to_string(i) + ": outside the joint limits");
+    }
+  }
+  auto ws = borrow_workspace();
+  const int dof = robot_->dof();
+  for (Eigen::Index first = 0; first < Q.rows(); first += batch_cull::kLanes) {
+    const Eigen::Index lanes = std::min<Eigen::Index>(batch_cull::kLanes, Q.rows() - first);
+    for (int l = 0; l < batch_cull::kLanes; ++l) {
+      Eigen::Map<Eigen::RowVectorXd>((*ws).batch.data() + l * dof, dof) = Q.row(first + std::min<Eigen::Index>(l, lanes - 1));
+    }
+    const unsigned proven = impl_->proven_free(settings_, *ws);
+    for (Eigen::Index l = 0; l < lanes; ++l) out[first + l] = proven >> l & 1u;
+  }
+}
+
+std::vector<std::string> CollisionWorld::available_batch_kernels() {
+  int count = 0;
+  const char* const* names = batch_cull::available(&count);
+  return {names, names + count};
+}
+
+void CollisionWorld::use_batch_kernel(const std::string& name) {
+  const batch_cull::CertifyFree kernel = batch_cull::find(name.c_str());
+  if (!kernel) {
+    std::string known;
+    for (const auto& k : available_batch_kernels()) known += (known.empty() ? "" : ", ") + k;
+    throw std::invalid_argument("CollisionWorld: no batch kernel '" + name + "' on this CPU (available: " + known + ")");
+  }
+  impl_->certify = kernel;
 }
 
 CollisionReport CollisionWorld::report(const Eigen::Ref<const Eigen::VectorXd>& q) const {

@@ -102,6 +102,15 @@ class CollisionWorld {
   /// For planners: validity of a well-formed q (limits and collisions, no argument checks).
   bool is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
 
+  /// What the bounding volumes alone prove of each row of Q (N × dof, within the limits), several
+  /// rows at a time in SIMD lanes (the fast path of is_valid_batch and of motion checks, before
+  /// their one-state check): true, free; false proves nothing.
+  void proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const;
+  /// The variants of those batch culls this CPU runs, fastest first, and a choice among them (the
+  /// fastest unless chosen; for tests and benchmarks; not while queries run).
+  static std::vector<std::string> available_batch_kernels();
+  void use_batch_kernel(const std::string& name);
+
   /// Every contact of configuration q (limits, robot–obstacle, self), by name.
   CollisionReport report(const Eigen::Ref<const Eigen::VectorXd>& q) const;
 
@@ -113,6 +122,13 @@ class CollisionWorld {
   struct Impl;
   class PooledWorkspace;
   PooledWorkspace borrow_workspace() const;
+  /// `count` states, each written by fill(k, row): the first `one_by_one` through the one-state
+  /// check, the rest through the batch culls several at a time and those they do not prove free
+  /// through the one-state check; take(k, is_free) for each in order, stopping (and returning
+  /// false) when it returns false.
+  template <class Fill, class Take>
+  bool check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
+                        CollisionWorkspace& ws) const;
 
   std::shared_ptr<const RobotModel> robot_;
   CollisionSettings settings_;

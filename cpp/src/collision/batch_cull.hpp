@@ -1,0 +1,86 @@
+#pragma once
+
+// The bounding-volume culls of collision/bounding_volumes.hpp for kLanes states at once, each
+// number a vector lane: forward kinematics, the links' balls and the shapes' capsules against the
+// obstacles and against each other. A state every pair of which they rule out is free; any other
+// goes to CollisionWorld's one-state check (culls, then FCL), so the answer is that check's —
+// this only proves, faster, what its culls would have proven. It is how VAMP gets its rate:
+// neighbouring states of one motion, checked side by side in SIMD lanes.
+//
+// Compiled once per x86-64 level (v2: SSE4.2, v3: AVX2) and chosen at run time, as the neighbour
+// scan (planning/scan_kernels.hpp) is.
+
+#include <cstddef>
+
+namespace advplan::batch_cull {
+
+/// States per call: one AVX2 vector of doubles.
+constexpr int kLanes = 4;
+
+/// Joint kinds of Model::joint_kind.
+enum JointKind : int { kFixed = 0, kRevoluteAboutCoordinateAxis = 1, kRevolute = 2, kPrismatic = 3 };
+
+/// A robot among obstacles as flat arrays (CollisionWorld builds it and owns the storage). Poses
+/// are 12 numbers: the rotation row by row, then the translation. A capsule is 8: the segment's
+/// ends a and b, the radius, half the segment's length.
+struct Model {
+  int dof = 0;
+  /// Links 1 … num_links − 1, each after its parent (link 0, the root, is at the identity).
+  int num_links = 0;
+  const int* parent = nullptr;
+  const int* joint_kind = nullptr;
+  const int* active = nullptr;          ///< the joint's index in the state, or −1 (held)
+  const double* held = nullptr;         ///< the position of a joint outside the chain
+  const double* origin = nullptr;       ///< 12 per link: the joint frame in the parent link
+  const int* origin_rotates = nullptr;  ///< 0: origin's rotation is the identity
+  const int* axis_index = nullptr;      ///< kRevoluteAboutCoordinateAxis: 0, 1, 2 for x, y, z
+  const double* axis_sign = nullptr;    ///< kRevoluteAboutCoordinateAxis: ±1
+  const double* axis = nullptr;         ///< 3 per link: the unit axis in the joint frame
+  /// A ball per link with shapes, around all of them (centre in the link frame).
+  int num_balls = 0;
+  const int* ball_link = nullptr;
+  const double* ball_centre = nullptr;   ///< 3 per ball
+  const double* ball_radius = nullptr;
+  const int* ball_shapes_begin = nullptr;  ///< num_balls + 1 offsets into ball_shapes
+  const int* ball_shapes = nullptr;        ///< shape indices
+  /// The robot's shapes' bounding capsules, in their links' frames.
+  int num_shapes = 0;
+  const int* shape_link = nullptr;
+  const double* shape_capsule = nullptr;  ///< 8 per shape
+  /// Obstacles: a bounding capsule in the world frame; a box also as itself.
+  int num_obstacles = 0;
+  const int* obstacle_is_box = nullptr;
+  const double* obstacle_capsule = nullptr;  ///< 8 per obstacle
+  const double* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
+  /// Self-collision: pairs of balls, each with its pairs of shapes.
+  int num_pairs = 0;
+  const int* pair_ball = nullptr;          ///< 2 per pair
+  const int* pair_shapes_begin = nullptr;  ///< num_pairs + 1 offsets into pair_shapes
+  const int* pair_shapes = nullptr;        ///< 2 shape indices per shape pair
+  double margin = 0.0;                     ///< room a pair must have to be ruled out
+};
+
+/// Room (doubles) a CertifyFree call needs in `scratch`, for `model`.
+std::size_t scratch_size(const Model& model);
+
+/// Bit l (l < kLanes) set: the culls rule out every pair of state l (states: kLanes rows of dof,
+/// within the limits), which is therefore free. Clear: they do not (it may or may not collide).
+using CertifyFree = unsigned (*)(const Model& model, const double* states, double* scratch);
+
+/// Variant names, fastest the CPU can run first ("v3", "v2"; "generic" off x86-64).
+const char* const* available(int* count);
+/// The kernel of a variant; null for an unknown name or one this CPU cannot run.
+CertifyFree find(const char* name);
+/// The fastest kernel this CPU runs.
+CertifyFree fastest();
+
+#define ADVPLAN_DECLARE_CULL_VARIANT(ns) \
+  namespace ns {                         \
+  unsigned certify_free(const Model& model, const double* states, double* scratch); \
+  }
+ADVPLAN_DECLARE_CULL_VARIANT(v2)
+ADVPLAN_DECLARE_CULL_VARIANT(v3)
+ADVPLAN_DECLARE_CULL_VARIANT(generic)
+#undef ADVPLAN_DECLARE_CULL_VARIANT
+
+}  // namespace advplan::batch_cull

@@ -1,0 +1,327 @@
+// Compiled once per variant (CMake sets ADVPLAN_CULL_VARIANT and the matching -march); see
+// batch_cull.hpp. Nothing here may be an inline function or template shared with other
+// translation units (the linker would keep one copy, perhaps one built for a wider vector unit
+// than the CPU has), so no Eigen and no std:: templates: GCC's vector types carry the lanes, and
+// everything else is in this file's anonymous namespace.
+#include <cstdint>
+
+#include "collision/batch_cull.hpp"
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
+#if !defined(ADVPLAN_CULL_VARIANT)
+#error "ADVPLAN_CULL_VARIANT must name the variant (v2, v3 or generic)"
+#endif
+
+namespace advplan::batch_cull::ADVPLAN_CULL_VARIANT {
+
+namespace {
+
+/// One number per state; comparisons give masks (all bits set: true).
+typedef double V __attribute__((vector_size(kLanes * sizeof(double))));
+using Mask = decltype(V{} < V{});
+
+V splat(double x) { return V{} + x; }
+/// Bit l: lane l of m (whole-vector sign moves: reading lanes one by one cost a third of the time).
+unsigned bits(Mask m) {
+#if defined(__AVX__)
+  return static_cast<unsigned>(_mm256_movemask_pd(reinterpret_cast<__m256d>(m)));
+#elif defined(__SSE2__)
+  const __m128d low = reinterpret_cast<__m128d>(__builtin_shufflevector(m, m, 0, 1));
+  const __m128d high = reinterpret_cast<__m128d>(__builtin_shufflevector(m, m, 2, 3));
+  return static_cast<unsigned>(_mm_movemask_pd(low) | _mm_movemask_pd(high) << 2);
+#else
+  unsigned out = 0;
+  for (int l = 0; l < kLanes; ++l) out |= m[l] ? 1u << l : 0u;
+  return out;
+#endif
+}
+bool any(Mask m) { return bits(m) != 0; }
+bool all(Mask m) { return bits(m) == (1u << kLanes) - 1; }
+V min(V a, V b) { return a < b ? a : b; }
+V max(V a, V b) { return a > b ? a : b; }
+V clamp01(V x) { return min(max(x, splat(0.0)), splat(1.0)); }
+V abs(V x) { return x < 0 ? -x : x; }
+
+struct Point {
+  V x[3];
+};
+struct Pose {
+  V r[9];  ///< row by row
+  V p[3];
+};
+
+V dot(const Point& a, const Point& b) { return a.x[0] * b.x[0] + a.x[1] * b.x[1] + a.x[2] * b.x[2]; }
+Point minus(const Point& a, const Point& b) { return {{a.x[0] - b.x[0], a.x[1] - b.x[1], a.x[2] - b.x[2]}}; }
+Point constant(const double* c) { return {{splat(c[0]), splat(c[1]), splat(c[2])}}; }
+
+/// T · c for a point c given in T's frame.
+[[gnu::always_inline]] inline Point transform(const Pose& T, const double* c) {
+  Point out;
+  for (int i = 0; i < 3; ++i) out.x[i] = T.r[3 * i] * c[0] + T.r[3 * i + 1] * c[1] + T.r[3 * i + 2] * c[2] + T.p[i];
+  return out;
+}
+
+/// (sin x, cos x): x less the nearest multiple of π/2 (in two parts, so the reduction is exact
+/// to far below a double's precision for joint angles), then fdlibm's polynomials on [−π/4, π/4].
+/// Within a few ulps of libm, which is all a cull needs: it keeps a micron to spare.
+[[gnu::always_inline]] inline void sincos(V x, V& s, V& c) {
+  const double shifter = 6755399441055744.0;  // 1.5 · 2^52: adding it rounds to an integer
+  const V n = (x * 0.63661977236758134308 + shifter) - shifter;
+  const V r = (x - n * 1.57079632673412561417e+00) - n * 6.07710050650619224932e-11;
+  const V z = r * r;
+  const V sin_r = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+  const V cos_r = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  const V quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shifter) - shifter);  // n mod 4: 0, 1, 2, 3
+  s = quadrant == 0.0 ? sin_r : quadrant == 1.0 ? cos_r : quadrant == 2.0 ? -sin_r : -cos_r;
+  c = quadrant == 0.0 ? cos_r : quadrant == 1.0 ? -sin_r : quadrant == 2.0 ? -cos_r : sin_r;
+}
+
+/// Every link's pose, as RobotModel::forward_kinematics_unchecked computes it (up to rounding).
+/// sin_q, cos_q: of each state's joints (dof each), computed first, side by side, so their long
+/// polynomials overlap instead of waiting for each link's pose.
+void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* cos_q, Pose* poses) {
+  for (int i = 0; i < 9; ++i) poses[0].r[i] = splat(i % 4 == 0 ? 1.0 : 0.0);
+  for (int i = 0; i < 3; ++i) poses[0].p[i] = splat(0.0);
+  for (int link = 1; link < m.num_links; ++link) {
+    const Pose& P = poses[m.parent[link]];
+    Pose& T = poses[link];
+    const double* o = m.origin + 12 * link;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        T.r[3 * i + j] = m.origin_rotates[link] ? P.r[3 * i] * o[j] + P.r[3 * i + 1] * o[3 + j] + P.r[3 * i + 2] * o[6 + j]
+                                                : P.r[3 * i + j];
+      }
+      T.p[i] = P.r[3 * i] * o[9] + P.r[3 * i + 1] * o[10] + P.r[3 * i + 2] * o[11] + P.p[i];
+    }
+    const int kind = m.joint_kind[link];
+    if (kind == kFixed) continue;
+    const int j = m.active[link];
+    const double* u = m.axis + 3 * link;
+    if (kind == kPrismatic) {
+      const V q = j >= 0 ? q_of[j] : splat(m.held[link]);
+      for (int i = 0; i < 3; ++i) T.p[i] += q * (T.r[3 * i] * u[0] + T.r[3 * i + 1] * u[1] + T.r[3 * i + 2] * u[2]);
+      continue;
+    }
+    V s, c;
+    if (j >= 0) {
+      s = sin_q[j];
+      c = cos_q[j];
+    } else {
+      sincos(splat(m.held[link]), s, c);
+    }
+    if (kind == kRevoluteAboutCoordinateAxis) {
+      // Rotate the two other columns in place.
+      s *= m.axis_sign[link];
+      const int a = (m.axis_index[link] + 1) % 3, b = (m.axis_index[link] + 2) % 3;
+      for (int i = 0; i < 3; ++i) {
+        const V col_a = T.r[3 * i + a], col_b = T.r[3 * i + b];
+        T.r[3 * i + a] = c * col_a + s * col_b;
+        T.r[3 * i + b] = c * col_b - s * col_a;
+      }
+    } else {  // R ← R · (c I + s [u]× + (1 − c) u uᵀ)
+      const V k = 1.0 - c;
+      V rot[9];
+      const double cross[9] = {0, -u[2], u[1], u[2], 0, -u[0], -u[1], u[0], 0};
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) rot[3 * i + j] = (i == j ? c : splat(0.0)) + s * cross[3 * i + j] + k * (u[i] * u[j]);
+      }
+      V row[3];
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) row[j] = T.r[3 * i] * rot[j] + T.r[3 * i + 1] * rot[3 + j] + T.r[3 * i + 2] * rot[6 + j];
+        for (int j = 0; j < 3; ++j) T.r[3 * i + j] = row[j];
+      }
+    }
+  }
+}
+
+/// Squared distance from p to the segment a → b (bounding_volumes.hpp's, lane by lane).
+[[gnu::always_inline]] inline V point_segment_distance_squared(const Point& p, const Point& a, const Point& b) {
+  const Point d = minus(b, a);
+  const V length2 = dot(d, d);
+  const V t = length2 > 0.0 ? clamp01(dot(minus(p, a), d) / length2) : splat(0.0);
+  V sum = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V e = a.x[i] + t * d.x[i] - p.x[i];
+    sum += e * e;
+  }
+  return sum;
+}
+
+/// Segments p0 → p1 and q0 → q1 (neither of length 0) are more than `reach` apart: the clamped
+/// minimisation of bounding_volumes.hpp's segment_distance_lower_bound_squared. Nearly parallel
+/// lanes, where it loses its precision, are not ruled out here (the one-state check has the bound
+/// for them).
+[[gnu::always_inline]] inline Mask segments_apart(const Point& p0, const Point& p1, const Point& q0, const Point& q1, V reach) {
+  const Point d1 = minus(p1, p0), d2 = minus(q1, q0), r = minus(p0, q0);
+  const V a = dot(d1, d1), e = dot(d2, d2), b = dot(d1, d2), c = dot(d1, r), f = dot(d2, r);
+  const V denominator = a * e - b * b;
+  const Mask well_posed = denominator > 1e-12 * a * e;
+  V s = clamp01((b * f - c * e) / denominator);
+  V t = (b * s + f) / e;
+  const Mask below = t < 0.0, above = t > 1.0;
+  s = below ? clamp01(-c / a) : above ? clamp01((b - c) / a) : s;
+  t = below ? splat(0.0) : above ? splat(1.0) : t;
+  V sum = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V g = p0.x[i] + s * d1.x[i] - (q0.x[i] + t * d2.x[i]);
+    sum += g * g;
+  }
+  return well_posed & (sum > reach * reach);
+}
+
+struct Capsule {
+  Point a, b;
+  double radius, half_length;
+};
+
+Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3), c[6], c[7]}; }
+
+/// Two capsules are apart with `margin` to spare (bounding_volumes.hpp's capsules_apart).
+[[gnu::always_inline]] inline Mask capsules_apart(const Capsule& x, const Capsule& y, double margin) {
+  const double reach = x.radius + y.radius + margin;
+  const double spheres = reach + x.half_length + y.half_length;
+  V centres = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V g = (x.a.x[i] + x.b.x[i]) - (y.a.x[i] + y.b.x[i]);
+    centres += g * g;
+  }
+  const Mask far = centres > 4 * spheres * spheres;
+  if (all(far) || (x.half_length == 0.0 && y.half_length == 0.0)) return far;
+  const V reach2 = splat(reach * reach);
+  Mask near_apart;
+  if (x.half_length == 0.0) {
+    near_apart = point_segment_distance_squared(x.a, y.a, y.b) > reach2;
+  } else if (y.half_length == 0.0) {
+    near_apart = point_segment_distance_squared(y.a, x.a, x.b) > reach2;
+  } else {
+    near_apart = segments_apart(x.a, x.b, y.a, y.b, splat(reach));
+  }
+  return far | near_apart;
+}
+
+/// A ball and a box are apart with `margin` to spare (ball_box_apart).
+[[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, double radius, const double* box, double margin) {
+  V outside2 = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V local = box[3 * i] * centre.x[0] + box[3 * i + 1] * centre.x[1] + box[3 * i + 2] * centre.x[2] + box[9 + i];
+    const V outside = max(abs(local) - box[12 + i], splat(0.0));
+    outside2 += outside * outside;
+  }
+  const double reach = radius + margin;
+  return outside2 > reach * reach;
+}
+
+/// The kernel's state: poses, balls' centres and shapes' capsules placed on demand.
+struct Batch {
+  const Model& m;
+  Pose* poses;
+  Point* centres;
+  Capsule* capsules;
+  double* placed;  ///< per shape: 1 once its capsule is placed for these states
+
+  const Capsule& capsule(int shape) {
+    if (!placed[shape]) {
+      const double* c = m.shape_capsule + 8 * shape;
+      const Pose& T = poses[m.shape_link[shape]];
+      capsules[shape] = {transform(T, c), transform(T, c + 3), c[6], c[7]};
+      placed[shape] = 1;
+    }
+    return capsules[shape];
+  }
+
+  /// Lanes in which every shape of ball k is apart from obstacle o (only those of `pending` asked).
+  Mask shapes_apart_from_obstacle(int k, int o, Mask pending) {
+    const Capsule obstacle = constant_capsule(m.obstacle_capsule + 8 * o);
+    const bool is_box = m.obstacle_is_box[o];
+    const double* box = m.obstacle_box + 15 * o;
+    Mask apart = splat(0.0) == 0.0;
+    for (int i = m.ball_shapes_begin[k]; i < m.ball_shapes_begin[k + 1]; ++i) {
+      const Capsule& x = capsule(m.ball_shapes[i]);
+      Mask shape_apart = capsules_apart(x, obstacle, m.margin);
+      if (is_box && !all(shape_apart)) {
+        Point middle;
+        for (int d = 0; d < 3; ++d) middle.x[d] = (x.a.x[d] + x.b.x[d]) / 2;
+        shape_apart |= ball_box_apart(middle, x.radius + x.half_length, box, m.margin);
+      }
+      apart &= shape_apart;
+      if (!any(apart & pending)) break;
+    }
+    return apart;
+  }
+
+  /// Lanes in which ball k is apart from obstacle o, by its ball when it holds several shapes.
+  Mask ball_apart_from_obstacle(int k, int o) {
+    const Point& centre = centres[k];
+    const double radius = m.ball_radius[k];
+    if (m.obstacle_is_box[o]) return ball_box_apart(centre, radius, m.obstacle_box + 15 * o, m.margin);
+    const double* c = m.obstacle_capsule + 8 * o;
+    const double reach = radius + c[6] + m.margin;
+    return point_segment_distance_squared(centre, constant(c), constant(c + 3)) > reach * reach;
+  }
+};
+
+static_assert(sizeof(Pose) == 12 * sizeof(V) && sizeof(Point) == 3 * sizeof(V) && sizeof(Capsule) <= 7 * sizeof(V),
+              "batch_cull::scratch_size counts 12, 3 and 7 vectors for these");
+
+}  // namespace
+
+unsigned certify_free(const Model& m, const double* states, double* scratch) {
+  // The caller's room, aligned for the vectors (scratch_size leaves a vector's worth to spare).
+  const auto address = reinterpret_cast<std::uintptr_t>(scratch);
+  double* base = reinterpret_cast<double*>((address + sizeof(V) - 1) / sizeof(V) * sizeof(V));
+  Pose* poses = reinterpret_cast<Pose*>(base);
+  Point* centres = reinterpret_cast<Point*>(poses + m.num_links);
+  Capsule* capsules = reinterpret_cast<Capsule*>(centres + m.num_balls);
+  V* q = reinterpret_cast<V*>(capsules + m.num_shapes);
+  V* sin_q = q + m.dof;
+  V* cos_q = sin_q + m.dof;
+  double* placed = reinterpret_cast<double*>(cos_q + m.dof);
+  for (int i = 0; i < m.num_shapes; ++i) placed[i] = 0;
+  Batch batch{m, poses, centres, capsules, placed};
+
+  for (int j = 0; j < m.dof; ++j) {
+    for (int l = 0; l < kLanes; ++l) q[j][l] = states[l * m.dof + j];
+    sincos(q[j], sin_q[j], cos_q[j]);
+  }
+  forward_kinematics(m, q, sin_q, cos_q, poses);
+  for (int k = 0; k < m.num_balls; ++k) centres[k] = transform(poses[m.ball_link[k]], m.ball_centre + 3 * k);
+
+  Mask free = splat(0.0) == 0.0;
+  for (int k = 0; k < m.num_balls; ++k) {
+    const bool one_shape = m.ball_shapes_begin[k + 1] - m.ball_shapes_begin[k] == 1;
+    for (int o = 0; o < m.num_obstacles; ++o) {
+      // A ball of one shape: that shape's own tests, at least as tight, are next.
+      Mask apart = one_shape ? splat(0.0) != 0.0 : batch.ball_apart_from_obstacle(k, o);
+      const Mask pending = free & ~apart;
+      if (any(pending)) apart |= batch.shapes_apart_from_obstacle(k, o, pending);
+      free &= apart;
+      if (!any(free)) return 0;
+    }
+  }
+  for (int p = 0; p < m.num_pairs; ++p) {
+    const int ka = m.pair_ball[2 * p], kb = m.pair_ball[2 * p + 1];
+    const int begin = m.pair_shapes_begin[p], end = m.pair_shapes_begin[p + 1];
+    Mask apart = splat(0.0) != 0.0;
+    if (end - begin > 1) {  // two links' balls first, unless each holds one shape
+      const Point g = minus(centres[ka], centres[kb]);
+      const double reach = m.ball_radius[ka] + m.ball_radius[kb] + m.margin;
+      apart = dot(g, g) > reach * reach;
+    }
+    const Mask pending = free & ~apart;
+    if (any(pending)) {
+      Mask shapes = splat(0.0) == 0.0;
+      for (int i = begin; i < end && any(shapes & pending); ++i) {
+        shapes &= capsules_apart(batch.capsule(m.pair_shapes[2 * i]), batch.capsule(m.pair_shapes[2 * i + 1]), m.margin);
+      }
+      apart |= shapes;
+    }
+    free &= apart;
+    if (!any(free)) return 0;
+  }
+  return bits(free);
+}
+
+}  // namespace advplan::batch_cull::ADVPLAN_CULL_VARIANT
