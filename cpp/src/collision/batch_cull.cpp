@@ -17,10 +17,10 @@ const simd::Variant<CertifyFree> kVariants[] = {{"generic", generic::certify_fre
 
 std::size_t scratch_size(const Model& model) {
   // A pose is 12 vectors, a point 3, a capsule two points and two doubles; then each joint's
-  // position, sine and cosine, a flag per shape, and a vector's worth for the alignment.
+  // position, sine and cosine, a mask and a flag per shape, and a vector's worth for the alignment.
   const std::size_t poses = 12 * kLanes * static_cast<std::size_t>(model.num_links);
   const std::size_t centres = 3 * kLanes * static_cast<std::size_t>(model.num_balls);
-  const std::size_t capsules = (6 * kLanes + kLanes) * static_cast<std::size_t>(model.num_shapes);
+  const std::size_t capsules = (6 * kLanes + kLanes + kLanes) * static_cast<std::size_t>(model.num_shapes);
   const std::size_t joints = 3 * kLanes * static_cast<std::size_t>(model.dof);
   return poses + centres + capsules + joints + static_cast<std::size_t>(model.num_shapes) + kLanes;
 }

@@ -52,12 +52,10 @@ struct Model {
   const int* obstacle_is_box = nullptr;
   const double* obstacle_capsule = nullptr;  ///< 8 per obstacle
   const double* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
-  /// Self-collision: pairs of balls, each with its pairs of shapes.
+  /// Self-collision: pairs of balls, every shape of one against every shape of the other.
   int num_pairs = 0;
-  const int* pair_ball = nullptr;          ///< 2 per pair
-  const int* pair_shapes_begin = nullptr;  ///< num_pairs + 1 offsets into pair_shapes
-  const int* pair_shapes = nullptr;        ///< 2 shape indices per shape pair
-  double margin = 0.0;                     ///< room a pair must have to be ruled out
+  const int* pair_ball = nullptr;  ///< 2 per pair
+  double margin = 0.0;             ///< room a pair must have to be ruled out
 };
 
 /// Room (doubles) a CertifyFree call needs in `scratch`, for `model`.

@@ -221,6 +221,7 @@ struct Batch {
   Point* centres;
   Capsule* capsules;
   double* placed;  ///< per shape: 1 once its capsule is placed for these states
+  Mask* near;      ///< per shape: lanes in which it is not apart from the other link's ball
 
   const Capsule& capsule(int shape) {
     if (!placed[shape]) {
@@ -240,12 +241,14 @@ struct Batch {
     Mask apart = splat(0.0) == 0.0;
     for (int i = m.ball_shapes_begin[k]; i < m.ball_shapes_begin[k + 1]; ++i) {
       const Capsule& x = capsule(m.ball_shapes[i]);
-      Mask shape_apart = capsules_apart(x, obstacle, m.margin);
-      if (is_box && !all(shape_apart)) {
+      // Against a box, the box itself first (its bounding capsule is loose), then that capsule.
+      Mask shape_apart = splat(0.0) != 0.0;
+      if (is_box) {
         Point middle;
         for (int d = 0; d < 3; ++d) middle.x[d] = (x.a.x[d] + x.b.x[d]) / 2;
-        shape_apart |= ball_box_apart(middle, x.radius + x.half_length, box, m.margin);
+        shape_apart = ball_box_apart(middle, x.radius + x.half_length, box, m.margin);
       }
+      if (!all(shape_apart | ~pending)) shape_apart |= capsules_apart(x, obstacle, m.margin);
       apart &= shape_apart;
       if (!any(apart & pending)) break;
     }
@@ -260,6 +263,44 @@ struct Batch {
     const double* c = m.obstacle_capsule + 8 * o;
     const double reach = radius + c[6] + m.margin;
     return point_segment_distance_squared(centre, constant(c), constant(c + 3)) > reach * reach;
+  }
+
+  /// Lanes in which the shapes of ball a and ball b are all apart (only those of `pending` asked):
+  /// the two balls, then each shape against the other link's ball, then the pairs of shapes that
+  /// are both near the other's ball. (Self-collision pairs are whole links: every shape of one
+  /// against every shape of the other.)
+  Mask links_apart(int a, int b, Mask pending) {
+    const int a0 = m.ball_shapes_begin[a], a1 = m.ball_shapes_begin[a + 1];
+    const int b0 = m.ball_shapes_begin[b], b1 = m.ball_shapes_begin[b + 1];
+    const Mask everywhere = splat(0.0) == 0.0;
+    Mask apart = splat(0.0) != 0.0;
+    if ((a1 - a0) * (b1 - b0) > 1) {  // a single pair of shapes: their own test is tighter
+      const Point g = minus(centres[a], centres[b]);
+      const double reach = m.ball_radius[a] + m.ball_radius[b] + m.margin;
+      apart = dot(g, g) > reach * reach;
+      pending &= ~apart;
+      if (!any(pending)) return everywhere;
+    }
+    const auto near_ball = [&](int shape, int ball) -> Mask {
+      const Capsule& x = capsule(shape);
+      const double reach = x.radius + m.ball_radius[ball] + m.margin;
+      return point_segment_distance_squared(centres[ball], x.a, x.b) <= reach * reach;
+    };
+    for (int i = a0; i < a1; ++i) near[m.ball_shapes[i]] = b1 - b0 > 1 ? near_ball(m.ball_shapes[i], b) : everywhere;
+    for (int i = b0; i < b1; ++i) near[m.ball_shapes[i]] = a1 - a0 > 1 ? near_ball(m.ball_shapes[i], a) : everywhere;
+    Mask shapes = everywhere;
+    for (int i = a0; i < a1; ++i) {
+      const int s = m.ball_shapes[i];
+      if (!any(near[s] & pending & shapes)) continue;
+      for (int j = b0; j < b1; ++j) {
+        const int t = m.ball_shapes[j];
+        const Mask both_near = near[s] & near[t];
+        if (!any(both_near & pending & shapes)) continue;
+        shapes &= capsules_apart(capsule(s), capsule(t), m.margin) | ~both_near;
+      }
+      if (!any(shapes & pending)) break;
+    }
+    return apart | shapes;
   }
 };
 
@@ -278,12 +319,16 @@ unsigned certify_free(const Model& m, const double* states, double* scratch) {
   V* q = reinterpret_cast<V*>(capsules + m.num_shapes);
   V* sin_q = q + m.dof;
   V* cos_q = sin_q + m.dof;
-  double* placed = reinterpret_cast<double*>(cos_q + m.dof);
+  Mask* near = reinterpret_cast<Mask*>(cos_q + m.dof);
+  double* placed = reinterpret_cast<double*>(near + m.num_shapes);
   for (int i = 0; i < m.num_shapes; ++i) placed[i] = 0;
-  Batch batch{m, poses, centres, capsules, placed};
+  Batch batch{m, poses, centres, capsules, placed, near};
 
+  static_assert(kLanes == 4, "the states' transposition below is written for four");
   for (int j = 0; j < m.dof; ++j) {
-    for (int l = 0; l < kLanes; ++l) q[j][l] = states[l * m.dof + j];
+    // Built in registers: lanes written one by one into memory and read back as a vector stall
+    // the load behind the stores.
+    q[j] = V{states[j], states[m.dof + j], states[2 * m.dof + j], states[3 * m.dof + j]};
     sincos(q[j], sin_q[j], cos_q[j]);
   }
   forward_kinematics(m, q, sin_q, cos_q, poses);
@@ -302,23 +347,7 @@ unsigned certify_free(const Model& m, const double* states, double* scratch) {
     }
   }
   for (int p = 0; p < m.num_pairs; ++p) {
-    const int ka = m.pair_ball[2 * p], kb = m.pair_ball[2 * p + 1];
-    const int begin = m.pair_shapes_begin[p], end = m.pair_shapes_begin[p + 1];
-    Mask apart = splat(0.0) != 0.0;
-    if (end - begin > 1) {  // two links' balls first, unless each holds one shape
-      const Point g = minus(centres[ka], centres[kb]);
-      const double reach = m.ball_radius[ka] + m.ball_radius[kb] + m.margin;
-      apart = dot(g, g) > reach * reach;
-    }
-    const Mask pending = free & ~apart;
-    if (any(pending)) {
-      Mask shapes = splat(0.0) == 0.0;
-      for (int i = begin; i < end && any(shapes & pending); ++i) {
-        shapes &= capsules_apart(batch.capsule(m.pair_shapes[2 * i]), batch.capsule(m.pair_shapes[2 * i + 1]), m.margin);
-      }
-      apart |= shapes;
-    }
-    free &= apart;
+    free &= batch.links_apart(m.pair_ball[2 * p], m.pair_ball[2 * p + 1], free);
     if (!any(free)) return 0;
   }
   return bits(free);

@@ -141,7 +141,7 @@ struct CollisionWorld::Impl {
   /// The robot, its balls and pairs and the obstacles as the batch culls read them.
   struct CullArrays {
     std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
-        shape_link, obstacle_is_box, pair_ball, pair_shapes_begin, pair_shapes;
+        shape_link, obstacle_is_box, pair_ball;
     std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, obstacle_capsule,
         obstacle_box;
     batch_cull::Model model;
@@ -205,11 +205,13 @@ struct CollisionWorld::Impl {
       append_capsule(c.shape_capsule, shape.capsule_in_link);
     }
     for (const auto& pair : self_link_pairs) {
+      // Pairs are left out by links (adjacent, rigidly attached, disabled), so a pair of links has
+      // every pair of their shapes, which is what the batch culls test.
+      if (pair.shape_pairs.size() != link_balls[pair.a].shapes.size() * link_balls[pair.b].shapes.size()) {
+        throw std::logic_error("CollisionWorld: the self-collision shape pairs of two links are not all of them");
+      }
       c.pair_ball.insert(c.pair_ball.end(), {pair.a, pair.b});
-      c.pair_shapes_begin.push_back(static_cast<int>(c.pair_shapes.size() / 2));
-      for (const auto& [a, b] : pair.shape_pairs) c.pair_shapes.insert(c.pair_shapes.end(), {a, b});
     }
-    c.pair_shapes_begin.push_back(static_cast<int>(c.pair_shapes.size() / 2));
     auto& m = c.model;
     m.dof = robot.dof();
     m.num_links = robot.num_links();
@@ -234,8 +236,6 @@ struct CollisionWorld::Impl {
     // Self-collision off: no pairs to rule out.
     m.num_pairs = settings.self_collision ? static_cast<int>(self_link_pairs.size()) : 0;
     m.pair_ball = c.pair_ball.data();
-    m.pair_shapes_begin = c.pair_shapes_begin.data();
-    m.pair_shapes = c.pair_shapes.data();
     m.margin = detail::kCullMargin;
   }
 
