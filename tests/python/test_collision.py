@@ -57,6 +57,31 @@ def test_batch_equals_single_for_all_robots(arm, panda, iiwa) -> None:
         assert 0 < batch.sum() < len(q), f"{robot.name}: both outcomes should occur"
 
 
+def test_proven_free_is_a_fast_subset_of_is_valid(panda) -> None:
+    """What the batch culls prove free is free, with every variant; they prove most free states
+    free; bad rows are refused by index."""
+    world = advplan.CollisionWorld(panda)
+    world.add_obstacle("box", advplan.Shape.box(0.3, 0.3, 0.3), np.array([0.5, 0.0, 0.4]))
+    q = np.random.default_rng(7).uniform(panda.lower_limits, panda.upper_limits, (400, panda.dof))
+    valid = world.is_valid(q)
+    kernels = advplan.CollisionWorld.available_batch_kernels()
+    assert kernels
+    for kernel in kernels:
+        world.use_batch_kernel(kernel)
+        proven = world.proven_free(q)
+        assert proven.dtype == bool and proven.shape == (400,)
+        assert not np.any(proven & ~valid), kernel
+        assert proven.sum() > 0.5 * valid.sum(), kernel
+    with pytest.raises(ValueError, match="no batch kernel 'v9'"):
+        world.use_batch_kernel("v9")
+    with pytest.raises(ValueError, match=r"expected shape \(N, 7\), got \(7,\)"):
+        world.proven_free(q[0])
+    outside = q[:3].copy()
+    outside[2, 0] = 100.0
+    with pytest.raises(ValueError, match="row 2"):
+        world.proven_free(outside)
+
+
 def test_self_collision(arm: advplan.RobotModel, world: advplan.CollisionWorld) -> None:
     folded = np.array([0, 1.5707, 0, 3.14159, 0, 0, 0])
     assert not world.is_valid(folded)
