@@ -549,14 +549,14 @@ int Solver::choose_parent() {
     // The search's squared distances cover every neighbour but the nearest node appended after them.
     const auto& squared = nn_.squared_distances();
     distance_.resize(k);
-    for (std::size_t i = 0; i < k; ++i) {
+    // Thousands of square roots under a shrinking radius: a loop without a branch, which the
+    // compiler vectorises, then the appended nearest node.
+    const std::size_t searched = std::min(squared.size(), k);
+    for (std::size_t i = 0; i < searched; ++i) distance_[i] = std::sqrt(squared[i]);
+    for (std::size_t i = searched; i < k; ++i) {
       double sum = 0.0;
-      if (i < squared.size()) {
-        sum = squared[i];
-      } else {
-        const double* q = tree_.state(static_cast<int>(neighbours_[i]));
-        for (int j = 0; j < dof_; ++j) sum += (q_new_[j] - q[j]) * (q_new_[j] - q[j]);
-      }
+      const double* q = tree_.state(static_cast<int>(neighbours_[i]));
+      for (int j = 0; j < dof_; ++j) sum += (q_new_[j] - q[j]) * (q_new_[j] - q[j]);
       distance_[i] = std::sqrt(sum);
     }
   }
@@ -566,7 +566,7 @@ int Solver::choose_parent() {
   } else {
     if (additive_) {
       if (joint_distance_) {
-        edge_cost_ = distance_;
+        edge_cost_.swap(distance_);  // not read again for this node
         result_.stats.cost_evaluations += static_cast<long long>(k);
       } else {
         edge_cost_.resize(k);
