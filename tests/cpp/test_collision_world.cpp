@@ -334,6 +334,54 @@ TEST(BoundingVolumes, PandaAgreesWithFcl) {
   }
 }
 
+// A robot with every kind of joint the batch culls' kinematics distinguish — about a tilted axis,
+// about a coordinate axis with a turned origin, sliding, continuous, one held outside the chain,
+// one fixed — and spheres, cylinders and a box, among obstacles: the culls agree with FCL alone.
+TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
+  const std::string urdf = R"(<robot name="kinds">
+    <link name="base"/>
+    <link name="a"><collision><geometry><cylinder radius="0.05" length="0.4"/></geometry></collision>
+                   <collision><origin xyz="0 0 0.25"/><geometry><sphere radius="0.06"/></geometry></collision></link>
+    <link name="b"><collision><origin xyz="0.15 0 0" rpy="0 1.5707963 0"/><geometry><cylinder radius="0.04" length="0.3"/></geometry></collision></link>
+    <link name="c"><collision><geometry><box size="0.1 0.2 0.05"/></geometry></collision></link>
+    <link name="d"><collision><origin xyz="0 0.1 0"/><geometry><cylinder radius="0.03" length="0.2"/></geometry></collision>
+                   <collision><origin xyz="0 0.2 0"/><geometry><sphere radius="0.04"/></geometry></collision></link>
+    <link name="e"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>
+    <link name="f"><collision><origin xyz="0.05 0 0"/><geometry><sphere radius="0.03"/></geometry></collision></link>
+    <link name="side"><collision><geometry><sphere radius="0.04"/></geometry></collision></link>
+    <joint name="tilted" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.1"/>
+      <axis xyz="0.6 0 0.8"/><limit lower="-2.5" upper="2.5" effort="1" velocity="1"/></joint>
+    <joint name="turned" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3" rpy="0.3 -0.4 1.1"/>
+      <axis xyz="0 -1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+    <joint name="slide" type="prismatic"><parent link="b"/><child link="c"/><origin xyz="0.3 0 0"/>
+      <axis xyz="1 0 0"/><limit lower="-0.1" upper="0.2" effort="1" velocity="1"/></joint>
+    <joint name="spin" type="continuous"><parent link="c"/><child link="d"/><origin xyz="0.05 0 0" rpy="0 0 0.5"/>
+      <axis xyz="0 0 1"/></joint>
+    <joint name="wrist" type="revolute"><parent link="d"/><child link="e"/><origin xyz="0 0.3 0"/>
+      <axis xyz="1 0 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+    <joint name="tip" type="fixed"><parent link="e"/><child link="f"/><origin xyz="0.05 0 0" rpy="0.2 0 0"/></joint>
+    <joint name="held" type="revolute"><parent link="a"/><child link="side"/><origin xyz="0.1 0 0.1"/>
+      <axis xyz="0 0 1"/><limit lower="0.3" upper="0.9" effort="1" velocity="1"/></joint>
+  </robot>)";
+  RobotLoadOptions options;
+  options.tip_link = "f";
+  std::unique_ptr<CollisionWorld> worlds[2];
+  for (bool cull : {true, false}) {
+    CollisionSettings settings;
+    settings.bounding_volumes = cull;
+    auto& world = worlds[cull ? 0 : 1];
+    world = std::make_unique<CollisionWorld>(std::make_shared<RobotModel>(RobotModel::from_urdf_string(urdf, options)), settings);
+    Eigen::Isometry3d turned = at(0.35, 0.2, 0.45);
+    turned.rotate(Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, -1).normalized()));
+    world->add_obstacle("box", Shape::box(0.2, 0.1, 0.3), turned);
+    world->add_obstacle("ball", Shape::sphere(0.08), at(-0.3, 0.1, 0.5));
+    world->add_obstacle("post", Shape::cylinder(0.03, 0.6), at(0.1, -0.35, 0.3));
+  }
+  ASSERT_EQ(worlds[0]->robot().dof(), 5);
+  ASSERT_FALSE(worlds[0]->self_collision_link_pairs().empty());
+  expect_culling_agrees(*worlds[0], *worlds[1], 1500);
+}
+
 // The batch culls earn their place: on the Panda's primitive description among boxes, states near
 // random free ones (as along a motion) are mostly proven free by them alone, by every variant.
 // (A kernel that proved nothing would pass every agreement test above; this one would not.)
