@@ -11,6 +11,7 @@
 #include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -71,6 +72,12 @@ bool stop_at_first_contact(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, v
 /// CollisionWorkspace::posed's bits.
 constexpr char kCapsulePlaced = 1, kObjectPosed = 2;
 
+/// The batch culls pay for themselves when they prove more than about one state in kCullWorthwhile
+/// free (a call costs about a quarter of a one-state check of the primitive Panda); each window of
+/// kCullWindow calls that proves fewer pauses them for kCullPause states, then they try again.
+constexpr int kCullWindow = 32, kCullWorthwhile = 8;
+constexpr long long kCullPause = 4096;
+
 }  // namespace
 
 class CollisionWorkspace {
@@ -85,6 +92,11 @@ class CollisionWorkspace {
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
   std::vector<long long> order;                                   ///< a motion's states, in checking order
+  /// The batch culls' recent record: lanes filled and proven free in the current window of calls,
+  /// and how many states still to check one by one after a window in which they proved too few
+  /// (the meshed Panda's loose bounding spheres prove none: there they only cost).
+  int window_calls = 0, window_lanes = 0, window_proven = 0;
+  long long paused_states = 0;
 };
 
 void CollisionWorkspaceDeleter::operator()(CollisionWorkspace* ws) const { delete ws; }
@@ -637,12 +649,12 @@ bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen:
   for (long long stride = top; stride >= 1; stride >>= 1) {
     for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
   }
-  // The midpoint alone first: where a motion is likeliest to collide, and a colliding one ends
-  // there without filling a batch's lanes (on the arm, whose motions collide often, batches from
-  // the first state made planning slower).
+  // The midpoint and a quarter alone first: where a motion is likeliest to collide, and a
+  // colliding one ends there without filling a batch's lanes (on the arm, whose motions collide
+  // often, batches from the first state made planning slower).
   const Eigen::Index dof = a.size();
   return check_in_batches(
-      order.size(), 1,
+      order.size(), 2,
       [&](std::size_t k, double* row) {
         const double t = static_cast<double>(order[k]) / static_cast<double>(n);
         for (Eigen::Index d = 0; d < dof; ++d) row[d] = a[d] + (b[d] - a[d]) * t;
@@ -667,7 +679,20 @@ bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one,
   for (std::size_t first = start; first < count; first += batch_cull::kLanes) {
     const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
     for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + std::min(l, lanes - 1), ws.batch.data() + l * dof);  // unused lanes repeat the last
-    const unsigned proven = impl_->proven_free(settings_, ws);
+    unsigned proven = 0;
+    if (ws.paused_states > 0) {
+      ws.paused_states -= lanes;
+    } else if (settings_.bounding_volumes) {
+      proven = impl_->proven_free(settings_, ws);
+      // Which answers come back never depends on this, only how fast: every state not proven
+      // free is checked alone.
+      ws.window_lanes += lanes;
+      ws.window_proven += std::popcount(proven & ((1u << lanes) - 1));
+      if (++ws.window_calls == kCullWindow) {
+        if (ws.window_proven * kCullWorthwhile < ws.window_lanes) ws.paused_states = kCullPause;
+        ws.window_calls = ws.window_lanes = ws.window_proven = 0;
+      }
+    }
     for (int l = 0; l < lanes; ++l) {
       const bool is_free = (proven >> l & 1u) ||
                            !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data() + l * dof, dof), ws);

@@ -123,9 +123,9 @@ class CollisionWorld {
   class PooledWorkspace;
   PooledWorkspace borrow_workspace() const;
   /// `count` states, each written by fill(k, row): the first `one_by_one` through the one-state
-  /// check, the rest through the batch culls several at a time and those they do not prove free
-  /// through the one-state check; take(k, is_free) for each in order, stopping (and returning
-  /// false) when it returns false.
+  /// check, the rest through the batch culls several at a time (unless they have lately proven too
+  /// few free in this workspace) and those they do not prove free through the one-state check;
+  /// take(k, is_free) for each in order, stopping (and returning false) when it returns false.
   template <class Fill, class Take>
   bool check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
                         CollisionWorkspace& ws) const;
