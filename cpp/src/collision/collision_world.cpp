@@ -21,6 +21,7 @@
 #include "advplan/error.hpp"
 #include "collision/batch_cull.hpp"
 #include "collision/bounding_volumes.hpp"
+#include "simd/dispatch.hpp"
 
 namespace advplan {
 
@@ -732,16 +733,12 @@ void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& 
 std::vector<std::string> CollisionWorld::available_batch_kernels() {
   int count = 0;
   const char* const* names = batch_cull::available(&count);
-  return {names, names + count};
+  return simd::as_strings(names, count);
 }
 
 void CollisionWorld::use_batch_kernel(const std::string& name) {
   const batch_cull::CertifyFree kernel = batch_cull::find(name.c_str());
-  if (!kernel) {
-    std::string known;
-    for (const auto& k : available_batch_kernels()) known += (known.empty() ? "" : ", ") + k;
-    throw std::invalid_argument("CollisionWorld: no batch kernel '" + name + "' on this CPU (available: " + known + ")");
-  }
+  if (!kernel) simd::throw_unknown_kernel("CollisionWorld: no batch kernel", name, available_batch_kernels());
   impl_->certify = kernel;
 }
 

@@ -14,6 +14,7 @@
 #include "advplan/error.hpp"
 #include "advplan/limits.hpp"
 #include "nn/conv_kernels.hpp"
+#include "simd/dispatch.hpp"
 
 namespace advplan {
 
@@ -293,16 +294,12 @@ long long DiscriminatorNetwork::multiply_adds() const {
 std::vector<std::string> DiscriminatorNetwork::available_kernels() {
   int count = 0;
   const char* const* names = conv_kernels::available(&count);
-  return {names, names + count};
+  return simd::as_strings(names, count);
 }
 
 void DiscriminatorNetwork::use_kernel(const std::string& name) {
   const conv_kernels::ConvRelu kernel = conv_kernels::find(name.c_str());
-  if (!kernel) {
-    std::string known;
-    for (const auto& k : available_kernels()) known += (known.empty() ? "" : ", ") + k;
-    throw std::invalid_argument("DiscriminatorNetwork: no kernel '" + name + "' on this CPU (available: " + known + ")");
-  }
+  if (!kernel) simd::throw_unknown_kernel("DiscriminatorNetwork: no kernel", name, available_kernels());
   kernel_ = kernel;
   kernel_name_ = name;
 }

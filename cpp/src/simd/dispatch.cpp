@@ -1,5 +1,7 @@
 #include "simd/dispatch.hpp"
 
+#include <stdexcept>
+
 namespace advplan::simd {
 
 #if defined(__x86_64__)
@@ -17,5 +19,13 @@ bool runs_v4() { return false; }
 bool runs_v3() { return false; }
 bool runs_v2() { return false; }
 #endif
+
+std::vector<std::string> as_strings(const char* const* names, int count) { return {names, names + count}; }
+
+void throw_unknown_kernel(const std::string& what, const std::string& name, const std::vector<std::string>& available) {
+  std::string known;
+  for (const auto& k : available) known += (known.empty() ? "" : ", ") + k;
+  throw std::invalid_argument(what + " '" + name + "' on this CPU (available: " + known + ")");
+}
 
 }  // namespace advplan::simd

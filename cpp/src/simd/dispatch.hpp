@@ -6,6 +6,8 @@
 
 #include <cstddef>
 #include <cstring>
+#include <string>
+#include <vector>
 
 namespace advplan::simd {
 
@@ -55,5 +57,12 @@ Kernel find_kernel(const Variant<Kernel> (&table)[N], const char* name) {
   }
   return nullptr;
 }
+
+/// A table's supported names (from its family's available()) as strings, for the public API.
+std::vector<std::string> as_strings(const char* const* names, int count);
+
+/// Throws std::invalid_argument "<what> '<name>' on this CPU (available: …)", `what` saying whose
+/// kernel is missing (e.g. "CollisionWorld: no batch kernel").
+[[noreturn]] void throw_unknown_kernel(const std::string& what, const std::string& name, const std::vector<std::string>& available);
 
 }  // namespace advplan::simd
