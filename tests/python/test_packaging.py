@@ -20,7 +20,8 @@ REPO = Path(__file__).resolve().parents[2]
 #: mnemonics start with "v") and the scalar extensions of v3 (BMI1/2, LZCNT, MOVBE).
 BEYOND_V2 = re.compile(r"^(v\w+|andn|bextr|blsi|blsmsk|blsr|bzhi|mulx|pdep|pext|rorx|sarx|shlx|shrx|lzcnt|movbe|kmov\w*)$")
 #: Where wider instructions are allowed: the kernels dispatched at run time by CPU features.
-DISPATCHED = ("advplan::conv_kernels::v3::", "advplan::conv_kernels::v4::", "advplan::scan_kernels::v3::")
+DISPATCHED = ("advplan::conv_kernels::v3::", "advplan::conv_kernels::v4::", "advplan::scan_kernels::v3::",
+              "advplan::batch_cull::v3::")
 
 
 @pytest.fixture(scope="module")
@@ -115,14 +116,14 @@ def functions(shared_object: Path) -> list[tuple[int, int, str]]:
 def test_wide_instructions_only_in_the_dispatched_kernels(wheel: Path, tmp_path: Path) -> None:
     """The wheel is built for x86-64-v2 (any x86-64 CPU of the last fifteen years); AVX and beyond
     may appear only in the kernels chosen at run time by the CPU's features (simd/dispatch.hpp: the
-    convolutions and the neighbour scan)."""
+    convolutions, the neighbour scan and the collision batch culls)."""
     with zipfile.ZipFile(wheel) as archive:
         (name,) = [n for n in archive.namelist() if n.startswith("advplan/_core.") and n.endswith(".so")]
         archive.extract(name, tmp_path)
     extension = tmp_path / name
     spans = functions(extension)
     allowed = [(a, b) for a, b, symbol in spans if symbol.startswith(DISPATCHED)]
-    assert len(allowed) >= 3, "the dispatched kernels are not in the symbol table"
+    assert len(allowed) >= len(DISPATCHED), "the dispatched kernels are not in the symbol table"
     listing = subprocess.run(["objdump", "-d", "--no-show-raw-insn", str(extension)], check=True, capture_output=True,
                              text=True).stdout
     wide = []
