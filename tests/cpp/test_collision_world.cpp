@@ -408,6 +408,30 @@ TEST(BatchCulls, ProveMostFreeStatesOfThePrimitivePandaFree) {
   }
 }
 
+// Joint positions beyond the batch culls' exact sine reduction (a URDF with absurd limits) are left
+// to the one-state check: never proven free, still answered.
+TEST(BatchCulls, HugeJointPositionsAreLeftToTheOneStateCheck) {
+  const std::string urdf = R"(<robot name="wide">
+    <link name="base"/>
+    <link name="arm"><collision><origin xyz="0.3 0 0"/><geometry><sphere radius="0.05"/></geometry></collision></link>
+    <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
+      <axis xyz="0 0 1"/><limit lower="-1e7" upper="1e7" effort="1" velocity="1"/></joint>
+  </robot>)";
+  CollisionWorld world(std::make_shared<RobotModel>(RobotModel::from_urdf_string(urdf)));
+  world.add_obstacle("far", Shape::sphere(0.1), at(5, 0, 0));
+  Eigen::MatrixXd Q(2, 1);
+  Q << 0.5, 5e6;
+  for (const std::string& kernel : CollisionWorld::available_batch_kernels()) {
+    world.use_batch_kernel(kernel);
+    bool proven[2], valid[2];
+    world.proven_free_batch(Q, proven);
+    world.is_valid_batch(Q, valid);
+    EXPECT_TRUE(proven[0]) << kernel;
+    EXPECT_FALSE(proven[1]) << kernel;
+    EXPECT_TRUE(valid[0] && valid[1]) << kernel;
+  }
+}
+
 TEST(BatchCulls, BadInputsAndUnknownKernelsAreRefused) {
   CollisionWorld world(std::make_shared<RobotModel>(advplan::test::load_human_arm()));
   const auto names = CollisionWorld::available_batch_kernels();

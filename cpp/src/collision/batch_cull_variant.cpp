@@ -98,17 +98,17 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     }
     const int kind = m.joint_kind[link];
     if (kind == kFixed) continue;
-    const int j = m.active[link];
+    const int index = m.active[link];  // into the state, or −1
     const double* u = m.axis + 3 * link;
     if (kind == kPrismatic) {
-      const V q = j >= 0 ? q_of[j] : splat(m.held[link]);
+      const V q = index >= 0 ? q_of[index] : splat(m.held[link]);
       for (int i = 0; i < 3; ++i) T.p[i] += q * (T.r[3 * i] * u[0] + T.r[3 * i + 1] * u[1] + T.r[3 * i + 2] * u[2]);
       continue;
     }
     V s, c;
-    if (j >= 0) {
-      s = sin_q[j];
-      c = cos_q[j];
+    if (index >= 0) {
+      s = sin_q[index];
+      c = cos_q[index];
     } else {
       sincos(splat(m.held[link]), s, c);
     }
@@ -325,16 +325,20 @@ unsigned certify_free(const Model& m, const double* states, double* scratch) {
   Batch batch{m, poses, centres, capsules, placed, near};
 
   static_assert(kLanes == 4, "the states' transposition below is written for four");
+  // The sines' reduction is exact far beyond any joint's range, but not for any double: a lane
+  // with a position beyond kMaxPosition (a URDF with absurd limits) is left to the one-state check.
+  constexpr double kMaxPosition = 1e5;
+  Mask free = splat(0.0) == 0.0;
   for (int j = 0; j < m.dof; ++j) {
     // Built in registers: lanes written one by one into memory and read back as a vector stall
     // the load behind the stores.
     q[j] = V{states[j], states[m.dof + j], states[2 * m.dof + j], states[3 * m.dof + j]};
+    free &= abs(q[j]) < kMaxPosition;
     sincos(q[j], sin_q[j], cos_q[j]);
   }
   forward_kinematics(m, q, sin_q, cos_q, poses);
   for (int k = 0; k < m.num_balls; ++k) centres[k] = transform(poses[m.ball_link[k]], m.ball_centre + 3 * k);
 
-  Mask free = splat(0.0) == 0.0;
   for (int k = 0; k < m.num_balls; ++k) {
     const bool one_shape = m.ball_shapes_begin[k + 1] - m.ball_shapes_begin[k] == 1;
     for (int o = 0; o < m.num_obstacles; ++o) {
