@@ -576,15 +576,11 @@ bool CollisionWorld::is_valid(const Eigen::Ref<const Eigen::VectorXd>& q, Collis
   return is_valid_unchecked(q, ws);
 }
 
-void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+void CollisionWorld::check_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* within_limits) const {
   if (Q.cols() != robot_->dof()) {
     throw std::invalid_argument("configurations have " + std::to_string(Q.cols()) + " columns, expected " +
                                 std::to_string(robot_->dof()));
   }
-  auto ws = borrow_workspace();
-  // Every row's size, numbers and limits first; then the rows within the limits batch_cull::kLanes
-  // at a time through the batch culls, and those they do not prove free one by one.
-  std::vector<Eigen::Index> within;
   Eigen::VectorXd q(robot_->dof());
   for (Eigen::Index i = 0; i < Q.rows(); ++i) {
     q = Q.row(i).transpose();
@@ -593,9 +589,19 @@ void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, 
     } catch (const std::invalid_argument& error) {
       throw std::invalid_argument("row " + std::to_string(i) + ": " + error.what());
     }
-    out[i] = robot_->within_limits(q);
+    within_limits[i] = robot_->within_limits(q);
+  }
+}
+
+void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+  // Every row's size, numbers and limits first; then the rows within the limits batch_cull::kLanes
+  // at a time through the batch culls, and those they do not prove free one by one.
+  check_rows(Q, out);
+  std::vector<Eigen::Index> within;
+  for (Eigen::Index i = 0; i < Q.rows(); ++i) {
     if (out[i]) within.push_back(i);
   }
+  auto ws = borrow_workspace();
   check_in_batches(
       within.size(), 0, [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, Q.cols()) = Q.row(within[k]); },
       [&](std::size_t k, bool is_free) {
@@ -667,6 +673,19 @@ bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen:
       ws);
 }
 
+namespace {
+
+/// ws.batch ← states first, first + 1, … (fill(k, row) writes state k), as many as there are of
+/// `count` up to batch_cull::kLanes, unused lanes repeating the last; returns how many are real.
+template <class Fill>
+int fill_lanes(std::size_t first, std::size_t count, int dof, const Fill& fill, std::vector<double>& batch) {
+  const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
+  for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + static_cast<std::size_t>(std::min(l, lanes - 1)), batch.data() + l * dof);
+  return lanes;
+}
+
+}  // namespace
+
 template <class Fill, class Take>
 bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
                                       CollisionWorkspace& ws) const {
@@ -678,12 +697,11 @@ bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one,
     if (!take(k, is_free)) return false;
   }
   for (std::size_t first = start; first < count; first += batch_cull::kLanes) {
-    const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
-    for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + std::min(l, lanes - 1), ws.batch.data() + l * dof);  // unused lanes repeat the last
+    const int lanes = fill_lanes(first, count, dof, fill, ws.batch);
     unsigned proven = 0;
     if (ws.paused_states > 0) {
       ws.paused_states -= lanes;
-    } else if (settings_.bounding_volumes) {
+    } else {
       proven = impl_->proven_free(settings_, ws);
       // Which answers come back never depends on this, only how fast: every state not proven
       // free is checked alone.
@@ -704,29 +722,18 @@ bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one,
 }
 
 void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
-  if (Q.cols() != robot_->dof()) {
-    throw std::invalid_argument("configurations have " + std::to_string(Q.cols()) + " columns, expected " +
-                                std::to_string(robot_->dof()));
-  }
+  check_rows(Q, out);
   for (Eigen::Index i = 0; i < Q.rows(); ++i) {
-    try {
-      robot_->check_configuration(Q.row(i).transpose());
-    } catch (const std::invalid_argument& error) {
-      throw std::invalid_argument("row " + std::to_string(i) + ": " + error.what());
-    }
-    if (!robot_->within_limits(Q.row(i).transpose())) {
-      throw std::invalid_argument("row " + std::to_string(i) + ": outside the joint limits");
-    }
+    if (!out[i]) throw std::invalid_argument("row " + std::to_string(i) + ": outside the joint limits");
   }
   auto ws = borrow_workspace();
   const int dof = robot_->dof();
-  for (Eigen::Index first = 0; first < Q.rows(); first += batch_cull::kLanes) {
-    const Eigen::Index lanes = std::min<Eigen::Index>(batch_cull::kLanes, Q.rows() - first);
-    for (int l = 0; l < batch_cull::kLanes; ++l) {
-      Eigen::Map<Eigen::RowVectorXd>((*ws).batch.data() + l * dof, dof) = Q.row(first + std::min<Eigen::Index>(l, lanes - 1));
-    }
+  const auto rows = static_cast<std::size_t>(Q.rows());
+  const auto fill = [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, dof) = Q.row(static_cast<Eigen::Index>(k)); };
+  for (std::size_t first = 0; first < rows; first += batch_cull::kLanes) {
+    const int lanes = fill_lanes(first, rows, dof, fill, (*ws).batch);
     const unsigned proven = impl_->proven_free(settings_, *ws);
-    for (Eigen::Index l = 0; l < lanes; ++l) out[first + l] = proven >> l & 1u;
+    for (int l = 0; l < lanes; ++l) out[first + static_cast<std::size_t>(l)] = proven >> l & 1u;
   }
 }
 

@@ -122,6 +122,9 @@ class CollisionWorld {
   struct Impl;
   class PooledWorkspace;
   PooledWorkspace borrow_workspace() const;
+  /// Q's column count and every row's numbers (errors name the row); within_limits[i] ← whether
+  /// row i is within the joint limits.
+  void check_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* within_limits) const;
   /// `count` states, each written by fill(k, row): the first `one_by_one` through the one-state
   /// check, the rest through the batch culls several at a time (unless they have lately proven too
   /// few free in this workspace) and those they do not prove free through the one-state check;
