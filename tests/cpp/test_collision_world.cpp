@@ -404,7 +404,7 @@ TEST(BatchCulls, ProveMostFreeStatesOfThePrimitivePandaFree) {
     std::vector<char> proven(free_states.rows());
     world.proven_free_batch(free_states, reinterpret_cast<bool*>(proven.data()));
     const double share = std::count(proven.begin(), proven.end(), 1) / static_cast<double>(proven.size());
-    EXPECT_GT(share, 0.6) << kernel;
+    EXPECT_GT(share, 0.95) << kernel;
   }
 }
 

@@ -214,6 +214,28 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   return outside2 > reach * reach;
 }
 
+/// A capsule and a box are apart with `margin` to spare by a separating axis: one of the box's, or
+/// the segment's direction crossed with one of them (bounding_volumes.hpp's capsule_box_apart,
+/// after its ball test).
+[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
+  Point c, e;
+  for (int i = 0; i < 3; ++i) {
+    const V a = box[3 * i] * x.a.x[0] + box[3 * i + 1] * x.a.x[1] + box[3 * i + 2] * x.a.x[2] + box[9 + i];
+    const V b = box[3 * i] * x.b.x[0] + box[3 * i + 1] * x.b.x[1] + box[3 * i + 2] * x.b.x[2] + box[9 + i];
+    c.x[i] = (a + b) * 0.5;
+    e.x[i] = (b - a) * 0.5;
+  }
+  const double reach = x.radius + margin;
+  Mask apart = splat(0.0) != 0.0;
+  for (int i = 0; i < 3; ++i) apart |= abs(c.x[i]) - abs(e.x[i]) - box[12 + i] > reach;
+  for (int i = 0; i < 3; ++i) {
+    const int j = (i + 1) % 3, k = (i + 2) % 3;
+    const V gap = abs(c.x[j] * e.x[k] - c.x[k] * e.x[j]) - box[12 + j] * abs(e.x[k]) - box[12 + k] * abs(e.x[j]);
+    apart |= (gap > 0.0) & (gap * gap > reach * reach * (e.x[j] * e.x[j] + e.x[k] * e.x[k]));
+  }
+  return apart;
+}
+
 /// The kernel's state: poses, balls' centres and shapes' capsules placed on demand.
 struct Batch {
   const Model& m;
@@ -247,6 +269,7 @@ struct Batch {
         Point middle;
         for (int d = 0; d < 3; ++d) middle.x[d] = (x.a.x[d] + x.b.x[d]) / 2;
         shape_apart = ball_box_apart(middle, x.radius + x.half_length, box, m.margin);
+        if (x.half_length > 0.0 && !all(shape_apart | ~pending)) shape_apart |= capsule_box_separated(x, box, m.margin);
       }
       if (!all(shape_apart | ~pending)) shape_apart |= capsules_apart(x, obstacle, m.margin);
       apart &= shape_apart;

@@ -132,10 +132,27 @@ inline bool ball_box_apart(const Eigen::Vector3d& centre, double radius, const P
   return outside2 > reach * reach;
 }
 
-/// A capsule and a box are apart, with kCullMargin to spare: the ball about the capsule's midpoint
-/// that holds it (radius + half its length) is.
+/// A capsule and a box are apart, with kCullMargin to spare. First the ball about the capsule's
+/// midpoint that holds it (radius + half its length): enough for a far pair. Near the box that ball
+/// is loose (a long link's capsule, lying along a face, would need its half-length to spare), so
+/// then a separating axis: one of the box's three, or the segment's direction crossed with one of
+/// them. Along an axis n the capsule reaches |n·e| + radius·|n| from its midpoint c (e: half the
+/// segment), the box Σ half_i |n_i| from its centre; apart when |n·c| exceeds both reaches.
 inline bool capsule_box_apart(const Capsule& x, const PlacedBox& box) {
-  return ball_box_apart((x.a + x.b) / 2, x.radius + x.half_length, box);
+  const Eigen::Vector3d a = box.T_box_world * x.a, b = box.T_box_world * x.b;
+  const Eigen::Vector3d c = (a + b) / 2, e = (b - a) / 2;
+  const double reach = x.radius + kCullMargin;
+  const double outside2 = (c.cwiseAbs() - box.half).cwiseMax(0.0).squaredNorm();
+  if (outside2 > (reach + x.half_length) * (reach + x.half_length)) return true;
+  if (x.half_length == 0.0) return false;  // a ball: that was exact
+  if (((c.cwiseAbs() - e.cwiseAbs() - box.half).array() > reach).any()) return true;
+  for (int i = 0; i < 3; ++i) {
+    // n = e × (axis i) = (…, e_k, −e_j) in the axes j, k after i.
+    const int j = (i + 1) % 3, k = (i + 2) % 3;
+    const double gap = std::abs(c[j] * e[k] - c[k] * e[j]) - box.half[j] * std::abs(e[k]) - box.half[k] * std::abs(e[j]);
+    if (gap > 0 && gap * gap > reach * reach * (e[j] * e[j] + e[k] * e[k])) return true;
+  }
+  return false;
 }
 
 }  // namespace advplan::detail
