@@ -19,6 +19,21 @@ Shape mesh_from_arrays(const ArrayD& vertices, const py::array_t<int, py::array:
   return Shape::from_mesh(std::move(mesh));
 }
 
+/// proven_free / proven_colliding: a verdict of the batch culls on each row of q (N, dof).
+template <void (CollisionWorld::*verdict)(const Eigen::Ref<const Eigen::MatrixXd>&, bool*) const>
+py::array_t<bool> settled_rows(const CollisionWorld& w, const ArrayD& q) {
+  const py::ssize_t dof = w.robot().dof();
+  if (q.ndim() != 2) shape_error("q", "(N, " + std::to_string(dof) + ")", q);
+  const auto configs = as_matrix(q, "q", dof);
+  py::array_t<bool> out(configs.rows());
+  bool* data = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    (w.*verdict)(configs, data);
+  }
+  return out;
+}
+
 }  // namespace
 
 void bind_collision(py::module_& m) {
@@ -141,28 +156,18 @@ several times faster; False sends every pair through FCL's broadphase (the refer
           },
           py::arg("q"),
           "Validity of q (dof,) → bool, or of each row of q (N, dof) → (N,) bool array.")
-      .def(
-          "proven_free",
-          [](const CollisionWorld& w, const ArrayD& q) {
-            const py::ssize_t dof = w.robot().dof();
-            if (q.ndim() != 2) shape_error("q", "(N, " + std::to_string(dof) + ")", q);
-            const auto configs = as_matrix(q, "q", dof);
-            py::array_t<bool> out(configs.rows());
-            bool* data = out.mutable_data();
-            {
-              py::gil_scoped_release release;
-              w.proven_free_batch(configs, data);
-            }
-            return out;
-          },
-          py::arg("q"),
-          R"doc(What the bounding volumes alone prove of each row of q (N, dof), within the limits: True,
+      .def("proven_free", settled_rows<&CollisionWorld::proven_free_batch>, py::arg("q"),
+           R"doc(What the bounding volumes alone prove of each row of q (N, dof), within the limits: True,
 free; False proves nothing. Several rows at a time in SIMD lanes — the fast path of is_valid and
 of motion checks, which send the rows it leaves to their one-state check.)doc")
+      .def("proven_colliding", settled_rows<&CollisionWorld::proven_colliding_batch>, py::arg("q"),
+           R"doc(The same culls' other verdict on each row of q (N, dof), within the limits: True, in
+collision (a capsule inside one of the robot's shapes reaches 0.1 mm into an obstacle, a contact
+FCL reports too); False proves nothing.)doc")
       .def_static("available_batch_kernels", &CollisionWorld::available_batch_kernels,
-                  "The SIMD variants of proven_free this CPU runs, fastest first.")
+                  "The SIMD variants of the batch culls (proven_free, proven_colliding) this CPU runs, fastest first.")
       .def("use_batch_kernel", &CollisionWorld::use_batch_kernel, py::arg("name"),
-           "Use the named variant of proven_free (default: the fastest); not while queries run.")
+           "Use the named variant of the batch culls (default: the fastest); not while queries run.")
       .def(
           "is_motion_valid",
           [](const CollisionWorld& w, const ArrayD& a, const ArrayD& b, double resolution) {

@@ -260,7 +260,8 @@ std::unique_ptr<CollisionWorld> arm_among_shapes(bool bounding_volumes) {
 
 /// Random states, and states within 1e-6 rad of where the validity flips along random motions
 /// (where a bounding volume that cuts too close would show), checked one by one, in batches and
-/// motion-checked by both, with each of the batch culls' variants; what those prove free is free.
+/// motion-checked by both, with each of the batch culls' variants; what those prove free is free,
+/// what they prove in collision collides.
 void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& reference, int n) {
   const RobotModel& robot = culled.robot();
   const Eigen::MatrixXd Q = random_configs(robot, 2 * n, 11);
@@ -294,13 +295,15 @@ void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& referen
   for (const std::string& kernel : CollisionWorld::available_batch_kernels()) {
     SCOPED_TRACE("batch kernel " + kernel);
     culled.use_batch_kernel(kernel);
-    std::vector<char> batch(states.size()), proven(states.size());
+    std::vector<char> batch(states.size()), proven(states.size()), colliding(states.size());
     culled.is_valid_batch(S, reinterpret_cast<bool*>(batch.data()));
     culled.proven_free_batch(S, reinterpret_cast<bool*>(proven.data()));
+    culled.proven_colliding_batch(S, reinterpret_cast<bool*>(colliding.data()));
     for (std::size_t k = 0; k < states.size(); ++k) {
       ASSERT_EQ(culled.is_valid(states[k]), valid_state[k]) << "state " << k;
       ASSERT_EQ(static_cast<bool>(batch[k]), valid_state[k]) << "state " << k << " in a batch";
       if (proven[k]) ASSERT_TRUE(valid_state[k]) << "state " << k << " proven free, but it collides";
+      if (colliding[k]) ASSERT_FALSE(valid_state[k]) << "state " << k << " proven in collision, but it is free";
     }
     for (const auto& [i, expected] : motions) {
       ASSERT_EQ(culled.is_motion_valid(Q.row(2 * i).transpose(), Q.row(2 * i + 1).transpose(), 0.02), expected) << "motion " << i;
@@ -382,29 +385,41 @@ TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
   expect_culling_agrees(*worlds[0], *worlds[1], 1500);
 }
 
-// The batch culls earn their place: on the Panda's primitive description among boxes, states near
-// random free ones (as along a motion) are mostly proven free by them alone, by every variant.
-// (A kernel that proved nothing would pass every agreement test above; this one would not.)
-TEST(BatchCulls, ProveMostFreeStatesOfThePrimitivePandaFree) {
+// The batch culls earn their place: on the Panda's primitive description among boxes, random
+// states are mostly settled by them alone, by every variant: the free ones proven free, the
+// colliding ones proven in collision. (A kernel that proved nothing would pass every agreement test
+// above; this one would not.)
+TEST(BatchCulls, SettleMostStatesOfThePrimitivePanda) {
   CollisionWorld world(std::make_shared<RobotModel>(advplan::test::load_panda("panda_collision.urdf")));
   world.add_obstacle("shelf", Shape::box(0.3, 0.6, 0.3), at(0.55, 0, 0.5));
   world.add_obstacle("wall", Shape::box(0.05, 1.2, 1.0), at(-0.45, 0, 0.5));
+  world.add_obstacle("ball", Shape::sphere(0.12), at(0.3, 0.4, 0.6));
   const Eigen::MatrixXd Q = random_configs(world.robot(), 2000, 5);
   std::vector<char> valid(Q.rows());
   world.is_valid_batch(Q, reinterpret_cast<bool*>(valid.data()));
-  Eigen::MatrixXd free_states(0, Q.cols());
-  for (Eigen::Index i = 0; i < Q.rows(); ++i) {
-    if (!valid[i]) continue;
-    free_states.conservativeResize(free_states.rows() + 1, Eigen::NoChange);
-    free_states.row(free_states.rows() - 1) = Q.row(i);
-  }
-  ASSERT_GT(free_states.rows(), 200);
+  // Robot–obstacle contacts only: the culls prove no self-collision.
+  CollisionSettings no_self;
+  no_self.self_collision = false;
+  CollisionWorld obstacles_only(world.robot_ptr(), no_self);
+  for (const auto& name : world.obstacle_names()) obstacles_only.add_obstacle(name, world.obstacle_shape(name), world.obstacle_pose(name));
+  const int free = static_cast<int>(std::count(valid.begin(), valid.end(), 1));
+  ASSERT_GT(free, 200);
   for (const std::string& kernel : CollisionWorld::available_batch_kernels()) {
     world.use_batch_kernel(kernel);
-    std::vector<char> proven(free_states.rows());
-    world.proven_free_batch(free_states, reinterpret_cast<bool*>(proven.data()));
-    const double share = std::count(proven.begin(), proven.end(), 1) / static_cast<double>(proven.size());
-    EXPECT_GT(share, 0.95) << kernel;
+    std::vector<char> proven(Q.rows()), colliding(Q.rows());
+    world.proven_free_batch(Q, reinterpret_cast<bool*>(proven.data()));
+    world.proven_colliding_batch(Q, reinterpret_cast<bool*>(colliding.data()));
+    int proven_free = 0, hitting = 0, proven_hitting = 0;
+    for (Eigen::Index i = 0; i < Q.rows(); ++i) {
+      proven_free += valid[i] && proven[i];
+      if (!obstacles_only.is_valid(Q.row(i).transpose())) {
+        ++hitting;
+        proven_hitting += colliding[i];
+      }
+    }
+    ASSERT_GT(hitting, 200);
+    EXPECT_GT(proven_free, 0.95 * free) << kernel;
+    EXPECT_GT(proven_hitting, 0.8 * hitting) << kernel;
   }
 }
 
@@ -450,10 +465,12 @@ TEST(BatchCulls, BadInputsAndUnknownKernelsAreRefused) {
   EXPECT_THROW(world.proven_free_batch(Q, reinterpret_cast<bool*>(out.data())), std::invalid_argument);
   Q(1, 2) = 0;
   Q(2, 0) = 100;  // outside the limits
-  try {
-    world.proven_free_batch(Q, reinterpret_cast<bool*>(out.data()));
-    FAIL() << "a state outside the limits accepted";
-  } catch (const std::invalid_argument& error) {
-    EXPECT_NE(std::string(error.what()).find("row 2"), std::string::npos) << error.what();
+  for (const auto verdict : {&CollisionWorld::proven_free_batch, &CollisionWorld::proven_colliding_batch}) {
+    try {
+      (world.*verdict)(Q, reinterpret_cast<bool*>(out.data()));
+      FAIL() << "a state outside the limits accepted";
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find("row 2"), std::string::npos) << error.what();
+    }
   }
 }

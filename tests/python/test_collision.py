@@ -57,9 +57,9 @@ def test_batch_equals_single_for_all_robots(arm, panda, iiwa) -> None:
         assert 0 < batch.sum() < len(q), f"{robot.name}: both outcomes should occur"
 
 
-def test_proven_free_is_a_fast_subset_of_is_valid(panda) -> None:
-    """What the batch culls prove free is free, with every variant; they prove most free states
-    free; bad rows are refused by index."""
+def test_proven_free_and_proven_colliding_agree_with_is_valid(panda) -> None:
+    """What the batch culls prove free is free and what they prove in collision collides, with
+    every variant; they settle most states; bad rows are refused by index."""
     world = advplan.CollisionWorld(panda)
     world.add_obstacle("box", advplan.Shape.box(0.3, 0.3, 0.3), np.array([0.5, 0.0, 0.4]))
     q = np.random.default_rng(7).uniform(panda.lower_limits, panda.upper_limits, (400, panda.dof))
@@ -72,14 +72,19 @@ def test_proven_free_is_a_fast_subset_of_is_valid(panda) -> None:
         assert proven.dtype == bool and proven.shape == (400,)
         assert not np.any(proven & ~valid), kernel
         assert proven.sum() > 0.5 * valid.sum(), kernel
+        colliding = world.proven_colliding(q)
+        assert colliding.dtype == bool and colliding.shape == (400,)
+        assert not np.any(colliding & valid), kernel
+        assert colliding.sum() > 0, kernel
     with pytest.raises(ValueError, match="no batch kernel 'v9'"):
         world.use_batch_kernel("v9")
     with pytest.raises(ValueError, match=r"expected shape \(N, 7\), got \(7,\)"):
         world.proven_free(q[0])
     outside = q[:3].copy()
     outside[2, 0] = 100.0
-    with pytest.raises(ValueError, match="row 2"):
-        world.proven_free(outside)
+    for verdict in (world.proven_free, world.proven_colliding):
+        with pytest.raises(ValueError, match="row 2"):
+            verdict(outside)
 
 
 def test_self_collision(arm: advplan.RobotModel, world: advplan.CollisionWorld) -> None:

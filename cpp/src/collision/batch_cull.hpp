@@ -2,10 +2,12 @@
 
 // The bounding-volume culls of collision/bounding_volumes.hpp for kLanes states at once, each
 // number a vector lane: forward kinematics, the links' balls and the shapes' capsules against the
-// obstacles and against each other. A state every pair of which they rule out is free; any other
-// goes to CollisionWorld's one-state check (culls, then FCL), so the answer is that check's —
-// this only proves, faster, what its culls would have proven. It is how VAMP gets its rate:
-// neighbouring states of one motion, checked side by side in SIMD lanes.
+// obstacles and against each other. A state every pair of which they rule out is free. A state in
+// which a capsule inside a robot shape (inner_capsule) reaches kProofMargin deep into an obstacle
+// collides: a contact that deep is one FCL reports. Any other state goes to CollisionWorld's
+// one-state check (culls, then FCL), so every answer is the one FCL alone would give — this only
+// settles, faster, the states that are clearly free or clearly in collision. It is how VAMP gets
+// its rate: neighbouring states of one motion, checked side by side in SIMD lanes.
 //
 // Compiled once per x86-64 level (v2: SSE4.2, v3: AVX2) and chosen at run time, as the neighbour
 // scan (planning/scan_kernels.hpp) is.
@@ -43,38 +45,48 @@ struct Model {
   const double* ball_radius = nullptr;
   const int* ball_shapes_begin = nullptr;  ///< num_balls + 1 offsets into ball_shapes
   const int* ball_shapes = nullptr;        ///< shape indices
-  /// The robot's shapes' bounding capsules, in their links' frames.
+  /// The robot's shapes' bounding capsules and inner capsules (radius 0: none), in their links' frames.
   int num_shapes = 0;
   const int* shape_link = nullptr;
   const double* shape_capsule = nullptr;  ///< 8 per shape
-  /// Obstacles: a bounding capsule in the world frame; a box also as itself.
+  const double* shape_core = nullptr;     ///< 8 per shape
+  /// Obstacles: a bounding capsule and an inner capsule in the world frame; a box also as itself
+  /// (which proofs use instead of its inner capsule).
   int num_obstacles = 0;
   const int* obstacle_is_box = nullptr;
   const double* obstacle_capsule = nullptr;  ///< 8 per obstacle
+  const double* obstacle_core = nullptr;     ///< 8 per obstacle
   const double* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
   /// Self-collision: pairs of balls, every shape of one against every shape of the other.
   int num_pairs = 0;
   const int* pair_ball = nullptr;  ///< 2 per pair
   double margin = 0.0;             ///< room a pair must have to be ruled out
+  double proof_margin = 0.0;       ///< depth a contact must have to be proven
 };
 
-/// Room (doubles) a CertifyFree call needs in `scratch`, for `model`.
+/// Room (doubles) a Settle call needs in `scratch`, for `model`.
 std::size_t scratch_size(const Model& model);
 
-/// Bit l (l < kLanes) set: the culls rule out every pair of state l (states: kLanes rows of dof,
-/// within the limits), which is therefore free. Clear: they do not (it may or may not collide).
-using CertifyFree = unsigned (*)(const Model& model, const double* states, double* scratch);
+/// What a call settles, bit l for state l (l < kLanes): `free`, every pair ruled out; `colliding`,
+/// a contact proven. A state in neither may or may not collide.
+struct Verdicts {
+  unsigned free = 0, colliding = 0;
+};
+
+/// The verdicts on kLanes states (rows of dof, within the limits). With first_contact_ends, the
+/// call returns at the first proven contact (free then 0): enough for a motion, which that ends.
+using Settle = Verdicts (*)(const Model& model, const double* states, double* scratch, bool first_contact_ends);
 
 /// Variant names, fastest the CPU can run first ("v3", "v2"; "generic" off x86-64).
 const char* const* available(int* count);
 /// The kernel of a variant; null for an unknown name or one this CPU cannot run.
-CertifyFree find(const char* name);
+Settle find(const char* name);
 /// The fastest kernel this CPU runs.
-CertifyFree fastest();
+Settle fastest();
 
 #define ADVPLAN_DECLARE_CULL_VARIANT(ns) \
   namespace ns {                         \
-  unsigned certify_free(const Model& model, const double* states, double* scratch); \
+  Verdicts settle(const Model& model, const double* states, double* scratch, bool first_contact_ends); \
   }
 ADVPLAN_DECLARE_CULL_VARIANT(v2)
 ADVPLAN_DECLARE_CULL_VARIANT(v3)

@@ -150,15 +150,18 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
   return sum;
 }
 
-/// Segments p0 → p1 and q0 → q1 (neither of length 0) are more than `reach` apart: the clamped
-/// minimisation of bounding_volumes.hpp's segment_distance_lower_bound_squared. Nearly parallel
-/// lanes, where it loses its precision, are not ruled out here (the one-state check has the bound
-/// for them).
-[[gnu::always_inline]] inline Mask segments_apart(const Point& p0, const Point& p1, const Point& q0, const Point& q1, V reach) {
+/// Points p0 + s (p1 − p0) and q0 + t (q1 − q0), s, t in [0, 1], from the clamped minimisation of
+/// their distance (bounding_volumes.hpp's segment_distance_lower_bound_squared; neither segment of
+/// length 0): their squared distance, and the lanes in which it is the segments' distance up to
+/// rounding (not nearly parallel). In every lane it is the distance of two points of the segments.
+struct Closest {
+  V distance2;
+  Mask well_posed;
+};
+[[gnu::always_inline]] inline Closest closest_points(const Point& p0, const Point& p1, const Point& q0, const Point& q1) {
   const Point d1 = minus(p1, p0), d2 = minus(q1, q0), r = minus(p0, q0);
   const V a = dot(d1, d1), e = dot(d2, d2), b = dot(d1, d2), c = dot(d1, r), f = dot(d2, r);
   const V denominator = a * e - b * b;
-  const Mask well_posed = denominator > 1e-12 * a * e;
   V s = clamp01((b * f - c * e) / denominator);
   V t = (b * s + f) / e;
   const Mask below = t < 0.0, above = t > 1.0;
@@ -169,12 +172,25 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     const V g = p0.x[i] + s * d1.x[i] - (q0.x[i] + t * d2.x[i]);
     sum += g * g;
   }
-  return well_posed & (sum > reach * reach);
+  return {sum, denominator > 1e-12 * a * e};
+}
+
+/// Segments p0 → p1 and q0 → q1 (neither of length 0) are more than `reach` apart. Nearly parallel
+/// lanes, where the minimisation loses its precision, are not ruled out here (the one-state check
+/// has the bound for them).
+[[gnu::always_inline]] inline Mask segments_apart(const Point& p0, const Point& p1, const Point& q0, const Point& q1, V reach) {
+  const Closest closest = closest_points(p0, p1, q0, q1);
+  return closest.well_posed & (closest.distance2 > reach * reach);
 }
 
 struct Capsule {
   Point a, b;
   double radius, half_length;
+};
+
+/// Lanes in which a pair is apart, and lanes in which it is proven in contact.
+struct Verdict {
+  Mask apart, touching;
 };
 
 Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3), c[6], c[7]}; }
@@ -214,17 +230,22 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   return outside2 > reach * reach;
 }
 
-/// A capsule and a box are apart with `margin` to spare by a separating axis: one of the box's, or
-/// the segment's direction crossed with one of them (bounding_volumes.hpp's capsule_box_apart,
-/// after its ball test).
-[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
-  Point c, e;
+/// The capsule's segment in the box's frame: its midpoint c and half of it, e.
+[[gnu::always_inline]] inline void in_box_frame(const Capsule& x, const double* box, Point& c, Point& e) {
   for (int i = 0; i < 3; ++i) {
     const V a = box[3 * i] * x.a.x[0] + box[3 * i + 1] * x.a.x[1] + box[3 * i + 2] * x.a.x[2] + box[9 + i];
     const V b = box[3 * i] * x.b.x[0] + box[3 * i + 1] * x.b.x[1] + box[3 * i + 2] * x.b.x[2] + box[9 + i];
     c.x[i] = (a + b) * 0.5;
     e.x[i] = (b - a) * 0.5;
   }
+}
+
+/// A capsule and a box are apart with `margin` to spare by a separating axis: one of the box's, or
+/// the segment's direction crossed with one of them (bounding_volumes.hpp's capsule_box_apart,
+/// after its ball test).
+[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
+  Point c, e;
+  in_box_frame(x, box, c, e);
   const double reach = x.radius + margin;
   Mask apart = splat(0.0) != 0.0;
   for (int i = 0; i < 3; ++i) apart |= abs(c.x[i]) - abs(e.x[i]) - box[12 + i] > reach;
@@ -236,33 +257,102 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   return apart;
 }
 
-/// The kernel's state: poses, balls' centres and shapes' capsules placed on demand.
+/// Squared distance from a point in a box's frame to the box.
+[[gnu::always_inline]] inline V outside_box_squared(const Point& local, const double* box) {
+  V sum = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V outside = max(abs(local.x[i]) - box[12 + i], splat(0.0));
+    sum += outside * outside;
+  }
+  return sum;
+}
+
+/// Lanes in which a capsule inside a robot shape reaches `depth` into the box: a ball of it, at
+/// an end or the middle, overlaps the box by that much, or its segment meets the box shrunk by it
+/// on every side (no separating axis among the six of a segment and a box: exact for these two).
+[[gnu::always_inline]] inline Mask capsule_in_box(const Capsule& x, const double* box, double depth) {
+  Point c, e;
+  in_box_frame(x, box, c, e);
+  Mask inside = splat(0.0) != 0.0;
+  const double within = x.radius - depth;
+  if (within > 0.0) {
+    inside = outside_box_squared(c, box) < within * within;
+    if (x.half_length > 0.0) {
+      Point end;
+      for (int side = -1; side <= 1; side += 2) {
+        for (int i = 0; i < 3; ++i) end.x[i] = c.x[i] + side * e.x[i];
+        inside |= outside_box_squared(end, box) < within * within;
+      }
+    }
+  }
+  if (x.half_length > 0.0) {
+    Mask meets = splat(0.0) == 0.0;
+    for (int i = 0; i < 3; ++i) meets &= abs(c.x[i]) <= abs(e.x[i]) + (box[12 + i] - depth);
+    for (int i = 0; i < 3; ++i) {
+      const int j = (i + 1) % 3, k = (i + 2) % 3;
+      meets &= abs(c.x[j] * e.x[k] - c.x[k] * e.x[j]) <= (box[12 + j] - depth) * abs(e.x[k]) + (box[12 + k] - depth) * abs(e.x[j]);
+    }
+    inside |= meets;
+  }
+  return inside;
+}
+
+/// Lanes in which two capsules inside two shapes overlap by `depth`: a point of each segment is
+/// nearer the other than their radii less depth (any two points bound the distance from above).
+[[gnu::always_inline]] inline Mask capsules_overlap(const Capsule& x, const Capsule& y, double depth) {
+  const double reach = x.radius + y.radius - depth;
+  if (reach <= 0.0) return splat(0.0) != 0.0;
+  V distance2;
+  if (x.half_length == 0.0) {
+    distance2 = point_segment_distance_squared(x.a, y.a, y.b);
+  } else if (y.half_length == 0.0) {
+    distance2 = point_segment_distance_squared(y.a, x.a, x.b);
+  } else {
+    distance2 = closest_points(x.a, x.b, y.a, y.b).distance2;
+  }
+  return distance2 < reach * reach;
+}
+
+/// The kernel's state: poses, balls' centres, shapes' bounding and inner capsules placed on demand.
 struct Batch {
   const Model& m;
   Pose* poses;
   Point* centres;
   Capsule* capsules;
-  double* placed;  ///< per shape: 1 once its capsule is placed for these states
-  Mask* near;      ///< per shape: lanes in which it is not apart from the other link's ball
+  Capsule* cores;
+  double* placed;       ///< per shape: 1 once its capsule is placed for these states
+  double* core_placed;  ///< per shape: 1 once its inner capsule is
+  Mask* near;           ///< per shape: lanes in which it is not apart from the other link's ball
+
+  static Capsule place(const Pose& T, const double* c) { return {transform(T, c), transform(T, c + 3), c[6], c[7]}; }
 
   const Capsule& capsule(int shape) {
     if (!placed[shape]) {
-      const double* c = m.shape_capsule + 8 * shape;
-      const Pose& T = poses[m.shape_link[shape]];
-      capsules[shape] = {transform(T, c), transform(T, c + 3), c[6], c[7]};
+      capsules[shape] = place(poses[m.shape_link[shape]], m.shape_capsule + 8 * shape);
       placed[shape] = 1;
     }
     return capsules[shape];
   }
 
-  /// Lanes in which every shape of ball k is apart from obstacle o (only those of `pending` asked).
-  Mask shapes_apart_from_obstacle(int k, int o, Mask pending) {
+  const Capsule& core(int shape) {
+    if (!core_placed[shape]) {
+      cores[shape] = place(poses[m.shape_link[shape]], m.shape_core + 8 * shape);
+      core_placed[shape] = 1;
+    }
+    return cores[shape];
+  }
+
+  /// Lanes (of `pending`) in which every shape of ball k is apart from obstacle o, and lanes in
+  /// which one of them reaches into it.
+  Verdict shapes_against_obstacle(int k, int o, Mask pending) {
     const Capsule obstacle = constant_capsule(m.obstacle_capsule + 8 * o);
+    const Capsule obstacle_core = constant_capsule(m.obstacle_core + 8 * o);
     const bool is_box = m.obstacle_is_box[o];
     const double* box = m.obstacle_box + 15 * o;
-    Mask apart = splat(0.0) == 0.0;
+    Mask apart = splat(0.0) == 0.0, touching = splat(0.0) != 0.0;
     for (int i = m.ball_shapes_begin[k]; i < m.ball_shapes_begin[k + 1]; ++i) {
-      const Capsule& x = capsule(m.ball_shapes[i]);
+      const int shape = m.ball_shapes[i];
+      const Capsule& x = capsule(shape);
       // Against a box, the box itself first (its bounding capsule is loose), then that capsule.
       Mask shape_apart = splat(0.0) != 0.0;
       if (is_box) {
@@ -273,9 +363,17 @@ struct Batch {
       }
       if (!all(shape_apart | ~pending)) shape_apart |= capsules_apart(x, obstacle, m.margin);
       apart &= shape_apart;
-      if (!any(apart & pending)) break;
+      // Where it is not apart, perhaps it is clearly in: its inner capsule against the box or the
+      // obstacle's inner capsule.
+      const Mask unsettled = pending & ~shape_apart & ~touching;
+      if (any(unsettled) && m.shape_core[8 * shape + 6] > 0.0 && (is_box || obstacle_core.radius > 0.0)) {
+        const Capsule& inner = core(shape);
+        touching |= unsettled & (is_box ? capsule_in_box(inner, box, m.proof_margin) : capsules_overlap(inner, obstacle_core, m.proof_margin));
+      }
+      // Done once no lane of `pending` could still be apart or still be proven in contact.
+      if (!any(pending & (apart | ~touching))) break;
     }
-    return apart;
+    return {apart, touching};
   }
 
   /// Lanes in which ball k is apart from obstacle o, by its ball when it holds several shapes.
@@ -332,52 +430,59 @@ static_assert(sizeof(Pose) == 12 * sizeof(V) && sizeof(Point) == 3 * sizeof(V) &
 
 }  // namespace
 
-unsigned certify_free(const Model& m, const double* states, double* scratch) {
+Verdicts settle(const Model& m, const double* states, double* scratch, bool first_contact_ends) {
   // The caller's room, aligned for the vectors (scratch_size leaves a vector's worth to spare).
   const auto address = reinterpret_cast<std::uintptr_t>(scratch);
   double* base = reinterpret_cast<double*>((address + sizeof(V) - 1) / sizeof(V) * sizeof(V));
   Pose* poses = reinterpret_cast<Pose*>(base);
   Point* centres = reinterpret_cast<Point*>(poses + m.num_links);
   Capsule* capsules = reinterpret_cast<Capsule*>(centres + m.num_balls);
-  V* q = reinterpret_cast<V*>(capsules + m.num_shapes);
+  Capsule* cores = capsules + m.num_shapes;
+  V* q = reinterpret_cast<V*>(cores + m.num_shapes);
   V* sin_q = q + m.dof;
   V* cos_q = sin_q + m.dof;
   Mask* near = reinterpret_cast<Mask*>(cos_q + m.dof);
   double* placed = reinterpret_cast<double*>(near + m.num_shapes);
-  for (int i = 0; i < m.num_shapes; ++i) placed[i] = 0;
-  Batch batch{m, poses, centres, capsules, placed, near};
+  double* core_placed = placed + m.num_shapes;
+  for (int i = 0; i < 2 * m.num_shapes; ++i) placed[i] = 0;
+  Batch batch{m, poses, centres, capsules, cores, placed, core_placed, near};
 
   static_assert(kLanes == 4, "the states' transposition below is written for four");
   // The sines' reduction is exact far beyond any joint's range, but not for any double: a lane
   // with a position beyond kMaxPosition (a URDF with absurd limits) is left to the one-state check.
   constexpr double kMaxPosition = 1e5;
-  Mask free = splat(0.0) == 0.0;
+  Mask usable = splat(0.0) == 0.0;
   for (int j = 0; j < m.dof; ++j) {
     // Built in registers: lanes written one by one into memory and read back as a vector stall
     // the load behind the stores.
     q[j] = V{states[j], states[m.dof + j], states[2 * m.dof + j], states[3 * m.dof + j]};
-    free &= abs(q[j]) < kMaxPosition;
+    usable &= abs(q[j]) < kMaxPosition;
     sincos(q[j], sin_q[j], cos_q[j]);
   }
   forward_kinematics(m, q, sin_q, cos_q, poses);
   for (int k = 0; k < m.num_balls; ++k) centres[k] = transform(poses[m.ball_link[k]], m.ball_centre + 3 * k);
 
+  // free: every pair so far apart; touching: a contact proven. The obstacles are looked at for
+  // every lane not yet proven in contact (a lane near one obstacle may be deep in another).
+  Mask free = usable, touching = splat(0.0) != 0.0;
   for (int k = 0; k < m.num_balls; ++k) {
     const bool one_shape = m.ball_shapes_begin[k + 1] - m.ball_shapes_begin[k] == 1;
     for (int o = 0; o < m.num_obstacles; ++o) {
       // A ball of one shape: that shape's own tests, at least as tight, are next.
       Mask apart = one_shape ? splat(0.0) != 0.0 : batch.ball_apart_from_obstacle(k, o);
-      const Mask pending = free & ~apart;
-      if (any(pending)) apart |= batch.shapes_apart_from_obstacle(k, o, pending);
+      const Mask pending = usable & ~touching & ~apart;
+      if (any(pending)) {
+        const Verdict shapes = batch.shapes_against_obstacle(k, o, pending);
+        apart |= shapes.apart;
+        touching |= shapes.touching & pending;
+      }
       free &= apart;
-      if (!any(free)) return 0;
+      if (any(touching) && first_contact_ends) return {0u, bits(touching)};
+      if (!any(usable & ~touching)) return {0u, bits(touching)};
     }
   }
-  for (int p = 0; p < m.num_pairs; ++p) {
-    free &= batch.links_apart(m.pair_ball[2 * p], m.pair_ball[2 * p + 1], free);
-    if (!any(free)) return 0;
-  }
-  return bits(free);
+  for (int p = 0; p < m.num_pairs && any(free); ++p) free &= batch.links_apart(m.pair_ball[2 * p], m.pair_ball[2 * p + 1], free);
+  return {bits(free), bits(touching)};
 }
 
 }  // namespace advplan::batch_cull::ADVPLAN_CULL_VARIANT

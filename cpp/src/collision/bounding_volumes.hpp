@@ -60,6 +60,35 @@ inline Capsule bounding_capsule(const Shape& shape) {
   return make_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), INFINITY);
 }
 
+/// Penetration a proof of contact needs (metres, 0.1 mm): FCL's narrow phase finds every contact
+/// that deep, so a proven contact is one FCL would report.
+constexpr double kProofMargin = 1e-4;
+
+/// A capsule inside `shape` (in its own frame), for proofs that a pair touches: the shape itself
+/// for spheres and capsules; a cylinder's axis shortened at both ends by its radius, with that
+/// radius (a ball of half its length for a cylinder shorter than it is wide); a box's longest axis
+/// shortened by half its shortest side, with that. Radius 0, proving nothing, for a mesh (its box
+/// centre may lie outside it).
+inline Capsule inner_capsule(const Shape& shape) {
+  const auto along = [](int axis, double half_length, double radius) {
+    Eigen::Vector3d half = Eigen::Vector3d::Zero();
+    half[axis] = std::max(half_length - radius, 0.0);
+    return make_capsule(-half, half, std::min(radius, half_length));
+  };
+  switch (shape.type) {
+    case ShapeType::Sphere:
+    case ShapeType::Capsule: return bounding_capsule(shape);
+    case ShapeType::Cylinder: return along(2, shape.size.y() / 2, shape.size.x());
+    case ShapeType::Box: {
+      Eigen::Index longest = 0;
+      shape.size.maxCoeff(&longest);
+      return along(static_cast<int>(longest), shape.size[longest] / 2, shape.size.minCoeff() / 2);
+    }
+    case ShapeType::Mesh: break;
+  }
+  return make_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0);
+}
+
 inline Capsule transformed(const Eigen::Isometry3d& T, const Capsule& c) { return {T * c.a, T * c.b, c.radius, c.half_length}; }
 
 /// Squared distance from point p to the segment a → b. (The culls compare squares: a square root

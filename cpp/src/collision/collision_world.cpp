@@ -73,9 +73,10 @@ bool stop_at_first_contact(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, v
 /// CollisionWorkspace::posed's bits.
 constexpr char kCapsulePlaced = 1, kObjectPosed = 2;
 
-/// The batch culls pay for themselves when they prove more than about one state in kCullWorthwhile
-/// free (a call costs about a quarter of a one-state check of the primitive Panda); each window of
-/// kCullWindow calls that proves fewer pauses them for kCullPause states, then they try again.
+/// The batch culls pay for themselves when they settle (prove free or in contact) more than about
+/// one state in kCullWorthwhile (a call costs about a quarter of a one-state check of the primitive
+/// Panda); each window of kCullWindow calls that settles fewer pauses them for kCullPause states,
+/// then they try again.
 constexpr int kCullWindow = 32, kCullWorthwhile = 8;
 constexpr long long kCullPause = 4096;
 
@@ -93,10 +94,10 @@ class CollisionWorkspace {
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
   std::vector<long long> order;                                   ///< a motion's states, in checking order
-  /// The batch culls' recent record: lanes filled and proven free in the current window of calls,
-  /// and how many states still to check one by one after a window in which they proved too few
-  /// (the meshed Panda's loose bounding spheres prove none: there they only cost).
-  int window_calls = 0, window_lanes = 0, window_proven = 0;
+  /// The batch culls' recent record: lanes filled and settled in the current window of calls, and
+  /// how many states still to check one by one after a window in which they settled too few (the
+  /// meshed Panda's loose bounding spheres prove none free: there they only cost).
+  int window_calls = 0, window_lanes = 0, window_settled = 0;
   long long paused_states = 0;
 };
 
@@ -108,17 +109,20 @@ struct CollisionWorld::Impl {
     Eigen::Isometry3d T_link_shape;
     std::shared_ptr<fcl::CollisionGeometryd> geometry;
     detail::Capsule capsule_in_link;  ///< bounds the shape
+    detail::Capsule core_in_link;     ///< lies inside it (inner_capsule)
   };
   struct Obstacle {
     Shape shape;
     Eigen::Isometry3d T_world_obstacle;
     std::unique_ptr<fcl::CollisionObjectd> object;
     detail::Capsule capsule;  ///< bounds the obstacle, in the world frame
+    detail::Capsule core;     ///< lies inside it, in the world frame
     detail::PlacedBox box;    ///< the obstacle itself, when it is a box
 
     void place(const Eigen::Isometry3d& T) {
       T_world_obstacle = T;
       capsule = detail::transformed(T, detail::bounding_capsule(shape));
+      core = detail::transformed(T, detail::inner_capsule(shape));
       box = {T.inverse(), shape.size / 2};
     }
   };
@@ -155,11 +159,11 @@ struct CollisionWorld::Impl {
   struct CullArrays {
     std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
         shape_link, obstacle_is_box, pair_ball;
-    std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, obstacle_capsule,
-        obstacle_box;
+    std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core,
+        obstacle_capsule, obstacle_core, obstacle_box;
     batch_cull::Model model;
   } cull;
-  batch_cull::CertifyFree certify = batch_cull::fastest();
+  batch_cull::Settle settle_kernel = batch_cull::fastest();
 
   static void append_pose(std::vector<double>& out, const Eigen::Isometry3d& T) {
     for (int i = 0; i < 3; ++i) {
@@ -216,6 +220,7 @@ struct CollisionWorld::Impl {
     for (const auto& shape : robot_shapes) {
       c.shape_link.push_back(shape.link);
       append_capsule(c.shape_capsule, shape.capsule_in_link);
+      append_capsule(c.shape_core, shape.core_in_link);
     }
     for (const auto& pair : self_link_pairs) {
       // Pairs are left out by links (adjacent, rigidly attached, disabled), so a pair of links has
@@ -246,10 +251,12 @@ struct CollisionWorld::Impl {
     m.num_shapes = static_cast<int>(robot_shapes.size());
     m.shape_link = c.shape_link.data();
     m.shape_capsule = c.shape_capsule.data();
+    m.shape_core = c.shape_core.data();
     // Self-collision off: no pairs to rule out.
     m.num_pairs = settings.self_collision ? static_cast<int>(self_link_pairs.size()) : 0;
     m.pair_ball = c.pair_ball.data();
     m.margin = detail::kCullMargin;
+    m.proof_margin = detail::kProofMargin;
   }
 
   /// cull's obstacle part, after every change of the obstacles.
@@ -257,22 +264,26 @@ struct CollisionWorld::Impl {
     auto& c = cull;
     c.obstacle_is_box.clear();
     c.obstacle_capsule.clear();
+    c.obstacle_core.clear();
     c.obstacle_box.clear();
     for (const Obstacle* obstacle : obstacle_list) {
       c.obstacle_is_box.push_back(obstacle->shape.type == ShapeType::Box ? 1 : 0);
       append_capsule(c.obstacle_capsule, obstacle->capsule);
+      append_capsule(c.obstacle_core, obstacle->core);
       append_pose(c.obstacle_box, obstacle->box.T_box_world);
       c.obstacle_box.insert(c.obstacle_box.end(), {obstacle->box.half.x(), obstacle->box.half.y(), obstacle->box.half.z()});
     }
     c.model.num_obstacles = static_cast<int>(obstacle_list.size());
     c.model.obstacle_is_box = c.obstacle_is_box.data();
     c.model.obstacle_capsule = c.obstacle_capsule.data();
+    c.model.obstacle_core = c.obstacle_core.data();
     c.model.obstacle_box = c.obstacle_box.data();
   }
 
-  /// Bit l set: the batch culls prove state l of ws.batch free (none without bounding volumes).
-  unsigned proven_free(const CollisionSettings& settings, CollisionWorkspace& ws) const {
-    return settings.bounding_volumes ? certify(cull.model, ws.batch.data(), ws.cull_scratch.data()) : 0u;
+  /// What the batch culls settle of the states in ws.batch (nothing without bounding volumes).
+  batch_cull::Verdicts settle(const CollisionSettings& settings, CollisionWorkspace& ws, bool first_contact_ends) const {
+    if (!settings.bounding_volumes) return {};
+    return settle_kernel(cull.model, ws.batch.data(), ws.cull_scratch.data(), first_contact_ends);
   }
 
   std::mutex pool_mutex;
@@ -454,7 +465,8 @@ CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, Collisio
   for (int link = 0; link < n_links; ++link) {
     for (const auto& element : model.links()[link].collision) {
       impl_->robot_shapes.push_back({link, element.T_link_shape, make_fcl_geometry(element.shape),
-                                     detail::transformed(element.T_link_shape, detail::bounding_capsule(element.shape))});
+                                     detail::transformed(element.T_link_shape, detail::bounding_capsule(element.shape)),
+                                     detail::transformed(element.T_link_shape, detail::inner_capsule(element.shape))});
     }
   }
   // Adjacent links: one is the other's nearest ancestor that has collision geometry, so links
@@ -495,7 +507,7 @@ void CollisionWorld::add_obstacle(const std::string& name, const Shape& shape, c
   object->computeAABB();
   impl_->manager.registerObject(object.get());
   impl_->manager.update();
-  Impl::Obstacle obstacle{shape, T_world_obstacle, std::move(object), {}, {}};
+  Impl::Obstacle obstacle{shape, T_world_obstacle, std::move(object), {}, {}, {}};
   obstacle.place(T_world_obstacle);
   impl_->obstacles.emplace(name, std::move(obstacle));
   impl_->list_obstacles();
@@ -603,7 +615,7 @@ void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, 
   }
   auto ws = borrow_workspace();
   check_in_batches(
-      within.size(), 0, [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, Q.cols()) = Q.row(within[k]); },
+      within.size(), 0, false, [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, Q.cols()) = Q.row(within[k]); },
       [&](std::size_t k, bool is_free) {
         out[within[k]] = is_free;
         return true;
@@ -656,12 +668,12 @@ bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen:
   for (long long stride = top; stride >= 1; stride >>= 1) {
     for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
   }
-  // The midpoint and a quarter alone first: where a motion is likeliest to collide, and a
-  // colliding one ends there without filling a batch's lanes (on the arm, whose motions collide
-  // often, batches from the first state made planning slower).
+  // Four at a time from the first: the batch culls prove most colliding motions in contact at
+  // once (before they could prove contacts, the midpoint and a quarter went alone first; batching
+  // from the first state now takes 42 % fewer instructions on the primitive Panda, as many on the arm).
   const Eigen::Index dof = a.size();
   return check_in_batches(
-      order.size(), 2,
+      order.size(), 0, true,
       [&](std::size_t k, double* row) {
         const double t = static_cast<double>(order[k]) / static_cast<double>(n);
         for (Eigen::Index d = 0; d < dof; ++d) row[d] = a[d] + (b[d] - a[d]) * t;
@@ -687,8 +699,8 @@ int fill_lanes(std::size_t first, std::size_t count, int dof, const Fill& fill, 
 }  // namespace
 
 template <class Fill, class Take>
-bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
-                                      CollisionWorkspace& ws) const {
+bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one, bool first_contact_ends, const Fill& fill,
+                                      const Take& take, CollisionWorkspace& ws) const {
   const int dof = robot_->dof();
   const std::size_t start = std::min(count, one_by_one);
   for (std::size_t k = 0; k < start; ++k) {
@@ -698,22 +710,28 @@ bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one,
   }
   for (std::size_t first = start; first < count; first += batch_cull::kLanes) {
     const int lanes = fill_lanes(first, count, dof, fill, ws.batch);
-    unsigned proven = 0;
+    const unsigned real = (1u << lanes) - 1;
+    batch_cull::Verdicts settled;
     if (ws.paused_states > 0) {
       ws.paused_states -= lanes;
     } else {
-      proven = impl_->proven_free(settings_, ws);
-      // Which answers come back never depends on this, only how fast: every state not proven
-      // free is checked alone.
+      settled = impl_->settle(settings_, ws, first_contact_ends);
+      // Which answers come back never depends on this, only how fast: every state the culls do
+      // not settle is checked alone.
       ws.window_lanes += lanes;
-      ws.window_proven += std::popcount(proven & ((1u << lanes) - 1));
+      ws.window_settled += std::popcount((settled.free | settled.colliding) & real);
       if (++ws.window_calls == kCullWindow) {
-        if (ws.window_proven * kCullWorthwhile < ws.window_lanes) ws.paused_states = kCullPause;
-        ws.window_calls = ws.window_lanes = ws.window_proven = 0;
+        if (ws.window_settled * kCullWorthwhile < ws.window_lanes) ws.paused_states = kCullPause;
+        ws.window_calls = ws.window_lanes = ws.window_settled = 0;
       }
     }
+    // States proven in contact first: a motion ends at the first.
     for (int l = 0; l < lanes; ++l) {
-      const bool is_free = (proven >> l & 1u) ||
+      if ((settled.colliding >> l & 1u) && !take(first + l, false)) return false;
+    }
+    for (int l = 0; l < lanes; ++l) {
+      if (settled.colliding >> l & 1u) continue;
+      const bool is_free = (settled.free >> l & 1u) ||
                            !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data() + l * dof, dof), ws);
       if (!take(first + l, is_free)) return false;
     }
@@ -721,10 +739,10 @@ bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one,
   return true;
 }
 
-void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
-  check_rows(Q, out);
+void CollisionWorld::settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const {
+  check_rows(Q, free);
   for (Eigen::Index i = 0; i < Q.rows(); ++i) {
-    if (!out[i]) throw std::invalid_argument("row " + std::to_string(i) + ": outside the joint limits");
+    if (!free[i]) throw std::invalid_argument("row " + std::to_string(i) + ": outside the joint limits");
   }
   auto ws = borrow_workspace();
   const int dof = robot_->dof();
@@ -732,9 +750,21 @@ void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& 
   const auto fill = [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, dof) = Q.row(static_cast<Eigen::Index>(k)); };
   for (std::size_t first = 0; first < rows; first += batch_cull::kLanes) {
     const int lanes = fill_lanes(first, rows, dof, fill, (*ws).batch);
-    const unsigned proven = impl_->proven_free(settings_, *ws);
-    for (int l = 0; l < lanes; ++l) out[first + static_cast<std::size_t>(l)] = proven >> l & 1u;
+    const batch_cull::Verdicts settled = impl_->settle(settings_, *ws, false);
+    for (int l = 0; l < lanes; ++l) {
+      if (free) free[first + static_cast<std::size_t>(l)] = settled.free >> l & 1u;
+      if (colliding) colliding[first + static_cast<std::size_t>(l)] = settled.colliding >> l & 1u;
+    }
   }
+}
+
+void CollisionWorld::proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+  settle_rows(Q, out, nullptr);
+}
+
+void CollisionWorld::proven_colliding_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const {
+  std::vector<char> within(static_cast<std::size_t>(Q.rows()));
+  settle_rows(Q, reinterpret_cast<bool*>(within.data()), out);
 }
 
 std::vector<std::string> CollisionWorld::available_batch_kernels() {
@@ -744,9 +774,9 @@ std::vector<std::string> CollisionWorld::available_batch_kernels() {
 }
 
 void CollisionWorld::use_batch_kernel(const std::string& name) {
-  const batch_cull::CertifyFree kernel = batch_cull::find(name.c_str());
+  const batch_cull::Settle kernel = batch_cull::find(name.c_str());
   if (!kernel) simd::throw_unknown_kernel("CollisionWorld: no batch kernel", name, available_batch_kernels());
-  impl_->certify = kernel;
+  impl_->settle_kernel = kernel;
 }
 
 CollisionReport CollisionWorld::report(const Eigen::Ref<const Eigen::VectorXd>& q) const {

@@ -106,6 +106,9 @@ class CollisionWorld {
   /// rows at a time in SIMD lanes (the fast path of is_valid_batch and of motion checks, before
   /// their one-state check): true, free; false proves nothing.
   void proven_free_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const;
+  /// The same culls' other verdict: true, in collision (a shape's inner capsule reaches a tenth of
+  /// a millimetre into an obstacle, a contact FCL reports too); false proves nothing.
+  void proven_colliding_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* out) const;
   /// The variants of those batch culls this CPU runs, fastest first, and a choice among them (the
   /// fastest unless chosen; for tests and benchmarks; not while queries run).
   static std::vector<std::string> available_batch_kernels();
@@ -126,12 +129,16 @@ class CollisionWorld {
   /// row i is within the joint limits.
   void check_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* within_limits) const;
   /// `count` states, each written by fill(k, row): the first `one_by_one` through the one-state
-  /// check, the rest through the batch culls several at a time (unless they have lately proven too
-  /// few free in this workspace) and those they do not prove free through the one-state check;
-  /// take(k, is_free) for each in order, stopping (and returning false) when it returns false.
+  /// check, the rest through the batch culls several at a time (unless they have lately settled
+  /// too few in this workspace) and those they do not settle through the one-state check;
+  /// take(k, is_free) for each, stopping (and returning false) when it returns false: in order,
+  /// but within a batch the states proven in contact first (with first_contact_ends, the batch
+  /// culls stop at one: for a motion, which take ends there).
   template <class Fill, class Take>
-  bool check_in_batches(std::size_t count, std::size_t one_by_one, const Fill& fill, const Take& take,
-                        CollisionWorkspace& ws) const;
+  bool check_in_batches(std::size_t count, std::size_t one_by_one, bool first_contact_ends, const Fill& fill,
+                        const Take& take, CollisionWorkspace& ws) const;
+  /// What the batch culls settle of Q's rows (free or colliding may be null); rows named on bad input.
+  void settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const;
 
   std::shared_ptr<const RobotModel> robot_;
   CollisionSettings settings_;
