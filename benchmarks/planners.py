@@ -119,7 +119,8 @@ def main() -> None:
     parser.add_argument("--queries", type=int, default=3)
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--budget", type=float, default=10.0, help="seconds per run")
-    parser.add_argument("--scenes", nargs="*", help="only these scenes (human_arm, panda, panda_primitives)")
+    parser.add_argument("--scenes", nargs="*", help="only these scenes (human_arm, panda, panda_primitives); written "
+                        "to planners_<scenes>.json")
     args = parser.parse_args()
 
     scenes = {"human_arm": arm_scene(), "panda": panda_scene(args.shared_data),
@@ -170,22 +171,25 @@ def main() -> None:
         curves[scene] = {p: [(np.array(r["history"]).reshape(-1, 3), best[r["query"]]) for r in rows
                              if r["scene"] == scene and r["planner"] == p] for p in PLANNERS}
 
-    # The headline figures are the human arm's.
-    for key in ("iterations_per_s_ratio_vs_ompl", "cost_ratio_vs_rrtstar_at_1s", "cost_ratio_vs_bitstar_at_1s",
-                "cost_ratio_vs_rrtconnect_at_1s"):
-        summary[key] = summary[f"human_arm_{key}_advplan"]
-    summary["iterations_per_s"] = summary["human_arm_iterations_per_s_advplan"]
-    summary["time_to_within_5pct_s"] = {p: summary[f"human_arm_time_to_within_5pct_s_{p}"] for p in PLANNERS}
+    # The headline figures are the human arm's (when its scene ran).
+    if "human_arm" in scenes:
+        for key in ("iterations_per_s_ratio_vs_ompl", "cost_ratio_vs_rrtstar_at_1s", "cost_ratio_vs_bitstar_at_1s",
+                    "cost_ratio_vs_rrtconnect_at_1s"):
+            summary[key] = summary[f"human_arm_{key}_advplan"]
+        summary["iterations_per_s"] = summary["human_arm_iterations_per_s_advplan"]
+        summary["time_to_within_5pct_s"] = {p: summary[f"human_arm_time_to_within_5pct_s_{p}"] for p in PLANNERS}
     print("\nsummary")
     for key, value in summary.items():
         print(f"  {key:58s} {value}")
     for row in rows:
         del row["history"]
-    print("wrote", write("planners", rows, summary))
-    plot(curves, args.budget)
+    # A run of some scenes only is written beside the full one, not over it.
+    name = "planners" if set(scenes) == {"human_arm", "panda", "panda_primitives"} else "planners_" + "_".join(scenes)
+    print("wrote", write(name, rows, summary))
+    plot(curves, args.budget, name)
 
 
-def plot(curves: dict, budget: float) -> None:
+def plot(curves: dict, budget: float, name: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,8 +212,8 @@ def plot(curves: dict, budget: float) -> None:
         axis.set_ylabel("best path length / best any planner found in 10 s")
         axis.legend(fontsize=8, loc="upper right")
     figure.tight_layout()
-    figure.savefig(RESULTS / "planners.png", dpi=120)
-    print("wrote", RESULTS / "planners.png")
+    figure.savefig(RESULTS / f"{name}.png", dpi=120)
+    print("wrote", RESULTS / f"{name}.png")
 
 
 if __name__ == "__main__":

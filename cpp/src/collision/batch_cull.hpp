@@ -45,11 +45,14 @@ struct Model {
   const double* ball_radius = nullptr;
   const int* ball_shapes_begin = nullptr;  ///< num_balls + 1 offsets into ball_shapes
   const int* ball_shapes = nullptr;        ///< shape indices
-  /// The robot's shapes' bounding capsules and inner capsules (radius 0: none), in their links' frames.
+  /// The robot's shapes' bounding capsules and inner capsules (radius 0: none), in their links'
+  /// frames; a box also as itself (which self-collision culls test the other shape's capsule against).
   int num_shapes = 0;
   const int* shape_link = nullptr;
   const double* shape_capsule = nullptr;  ///< 8 per shape
   const double* shape_core = nullptr;     ///< 8 per shape
+  const int* shape_is_box = nullptr;
+  const double* shape_box = nullptr;      ///< 15 per shape: the link in a box's frame (12), half its sides (3)
   /// Obstacles: a bounding capsule and an inner capsule in the world frame; a box also as itself
   /// (which proofs use instead of its inner capsule).
   int num_obstacles = 0;

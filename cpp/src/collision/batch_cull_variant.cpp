@@ -240,21 +240,28 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   }
 }
 
-/// A capsule and a box are apart with `margin` to spare by a separating axis: one of the box's, or
+/// A segment (midpoint c, half e, in a box's frame) swept by a ball of `radius` and the box (half
+/// its sides `half`) are apart with `margin` to spare by a separating axis: one of the box's, or
 /// the segment's direction crossed with one of them (bounding_volumes.hpp's capsule_box_apart,
 /// after its ball test).
-[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
-  Point c, e;
-  in_box_frame(x, box, c, e);
-  const double reach = x.radius + margin;
+[[gnu::always_inline]] inline Mask separated_from_box(const Point& c, const Point& e, const double* half, double radius,
+                                                      double margin) {
+  const double reach = radius + margin;
   Mask apart = splat(0.0) != 0.0;
-  for (int i = 0; i < 3; ++i) apart |= abs(c.x[i]) - abs(e.x[i]) - box[12 + i] > reach;
+  for (int i = 0; i < 3; ++i) apart |= abs(c.x[i]) - abs(e.x[i]) - half[i] > reach;
   for (int i = 0; i < 3; ++i) {
     const int j = (i + 1) % 3, k = (i + 2) % 3;
-    const V gap = abs(c.x[j] * e.x[k] - c.x[k] * e.x[j]) - box[12 + j] * abs(e.x[k]) - box[12 + k] * abs(e.x[j]);
+    const V gap = abs(c.x[j] * e.x[k] - c.x[k] * e.x[j]) - half[j] * abs(e.x[k]) - half[k] * abs(e.x[j]);
     apart |= (gap > 0.0) & (gap * gap > reach * reach * (e.x[j] * e.x[j] + e.x[k] * e.x[k]));
   }
   return apart;
+}
+
+/// The same for an obstacle box (15 numbers: the world in its frame, half its sides).
+[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
+  Point c, e;
+  in_box_frame(x, box, c, e);
+  return separated_from_box(c, e, box + 12, x.radius, margin);
 }
 
 /// Squared distance from a point in a box's frame to the box.
@@ -386,10 +393,36 @@ struct Batch {
     return point_segment_distance_squared(centre, constant(c), constant(c + 3)) > reach * reach;
   }
 
+  /// Lanes in which shape x's bounding capsule is apart from robot shape `box`, a box, itself:
+  /// the capsule taken into the box's frame through its link's pose, then the ball about its
+  /// midpoint and the separating axes, as against an obstacle box.
+  Mask apart_from_robot_box(int x_shape, int box_shape) {
+    const Capsule& x = capsule(x_shape);
+    const Pose& T = poses[m.shape_link[box_shape]];
+    const double* box = m.shape_box + 15 * box_shape;
+    Point ends[2];
+    for (int n = 0; n < 2; ++n) {
+      const Point& p = n == 0 ? x.a : x.b;
+      V g[3], link[3];
+      for (int i = 0; i < 3; ++i) g[i] = p.x[i] - T.p[i];
+      for (int j = 0; j < 3; ++j) link[j] = T.r[j] * g[0] + T.r[3 + j] * g[1] + T.r[6 + j] * g[2];  // Rᵀ g
+      for (int i = 0; i < 3; ++i) ends[n].x[i] = box[3 * i] * link[0] + box[3 * i + 1] * link[1] + box[3 * i + 2] * link[2] + box[9 + i];
+    }
+    Point c, e;
+    for (int i = 0; i < 3; ++i) {
+      c.x[i] = (ends[0].x[i] + ends[1].x[i]) * 0.5;
+      e.x[i] = (ends[1].x[i] - ends[0].x[i]) * 0.5;
+    }
+    const double reach = x.radius + x.half_length + m.margin;
+    return (outside_box_squared(c, box) > reach * reach) | separated_from_box(c, e, box + 12, x.radius, m.margin);
+  }
+
   /// Lanes in which the shapes of ball a and ball b are all apart (only those of `pending` asked):
   /// the two balls, then each shape against the other link's ball, then the pairs of shapes that
-  /// are both near the other's ball. (Self-collision pairs are whole links: every shape of one
-  /// against every shape of the other.)
+  /// are both near the other's ball (a box also as itself). (Self-collision pairs are whole links:
+  /// every shape of one against every shape of the other.) No contacts are proven here: looking
+  /// for them cost more than the one-state checks it saved (measured on the arm, whose colliding
+  /// states are mostly self-collisions, and on the primitive Panda).
   Mask links_apart(int a, int b, Mask pending) {
     const int a0 = m.ball_shapes_begin[a], a1 = m.ball_shapes_begin[a + 1];
     const int b0 = m.ball_shapes_begin[b], b1 = m.ball_shapes_begin[b + 1];
@@ -417,7 +450,11 @@ struct Batch {
         const int t = m.ball_shapes[j];
         const Mask both_near = near[s] & near[t];
         if (!any(both_near & pending & shapes)) continue;
-        shapes &= capsules_apart(capsule(s), capsule(t), m.margin) | ~both_near;
+        Mask pair_apart = capsules_apart(capsule(s), capsule(t), m.margin) | ~both_near;
+        // A box's capsule is loose: against the box itself.
+        if (m.shape_is_box[t] && !all(pair_apart | ~pending)) pair_apart |= apart_from_robot_box(s, t);
+        if (m.shape_is_box[s] && !all(pair_apart | ~pending)) pair_apart |= apart_from_robot_box(t, s);
+        shapes &= pair_apart;
       }
       if (!any(shapes & pending)) break;
     }

@@ -110,6 +110,8 @@ struct CollisionWorld::Impl {
     std::shared_ptr<fcl::CollisionGeometryd> geometry;
     detail::Capsule capsule_in_link;  ///< bounds the shape
     detail::Capsule core_in_link;     ///< lies inside it (inner_capsule)
+    bool is_box;
+    detail::PlacedBox box_in_link;    ///< a box: the link in the box's frame, half its sides
   };
   struct Obstacle {
     Shape shape;
@@ -158,9 +160,9 @@ struct CollisionWorld::Impl {
   /// The robot, its balls and pairs and the obstacles as the batch culls read them.
   struct CullArrays {
     std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
-        shape_link, obstacle_is_box, pair_ball;
+        shape_link, shape_is_box, obstacle_is_box, pair_ball;
     std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core,
-        obstacle_capsule, obstacle_core, obstacle_box;
+        shape_box, obstacle_capsule, obstacle_core, obstacle_box;
     batch_cull::Model model;
   } cull;
   batch_cull::Settle settle_kernel = batch_cull::fastest();
@@ -221,6 +223,9 @@ struct CollisionWorld::Impl {
       c.shape_link.push_back(shape.link);
       append_capsule(c.shape_capsule, shape.capsule_in_link);
       append_capsule(c.shape_core, shape.core_in_link);
+      c.shape_is_box.push_back(shape.is_box ? 1 : 0);
+      append_pose(c.shape_box, shape.box_in_link.T_box_world);
+      c.shape_box.insert(c.shape_box.end(), {shape.box_in_link.half.x(), shape.box_in_link.half.y(), shape.box_in_link.half.z()});
     }
     for (const auto& pair : self_link_pairs) {
       // Pairs are left out by links (adjacent, rigidly attached, disabled), so a pair of links has
@@ -252,6 +257,8 @@ struct CollisionWorld::Impl {
     m.shape_link = c.shape_link.data();
     m.shape_capsule = c.shape_capsule.data();
     m.shape_core = c.shape_core.data();
+    m.shape_is_box = c.shape_is_box.data();
+    m.shape_box = c.shape_box.data();
     // Self-collision off: no pairs to rule out.
     m.num_pairs = settings.self_collision ? static_cast<int>(self_link_pairs.size()) : 0;
     m.pair_ball = c.pair_ball.data();
@@ -466,7 +473,9 @@ CollisionWorld::CollisionWorld(std::shared_ptr<const RobotModel> robot, Collisio
     for (const auto& element : model.links()[link].collision) {
       impl_->robot_shapes.push_back({link, element.T_link_shape, make_fcl_geometry(element.shape),
                                      detail::transformed(element.T_link_shape, detail::bounding_capsule(element.shape)),
-                                     detail::transformed(element.T_link_shape, detail::inner_capsule(element.shape))});
+                                     detail::transformed(element.T_link_shape, detail::inner_capsule(element.shape)),
+                                     element.shape.type == ShapeType::Box,
+                                     {element.T_link_shape.inverse(), element.shape.size / 2}});
     }
   }
   // Adjacent links: one is the other's nearest ancestor that has collision geometry, so links
