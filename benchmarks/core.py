@@ -3,8 +3,8 @@ among boxes (its collision meshes, and its primitive description). "single" is o
 configuration from Python (what a script sees, binding overhead included); "batch" is one call for N
 configurations (the C++ rate). Collision checks with advplan's bounding volumes (the default) and
 without (every pair through FCL's broadphase), alternately in one run, and their ratio; the batch
-culls alone (`proven_free`: the volumes for four states at once) and the share of the free states
-they prove free. One thread.
+culls alone (`proven_free`: the volumes for four states at once), the share of the free states
+they prove free and of the colliding ones they prove colliding (`proven_colliding`). One thread.
 
     python benchmarks/core.py [--shared-data PATH] [--n N]
 """
@@ -77,23 +77,28 @@ def main() -> None:
             fcl = max(fcl, rate(lambda w=reference, q=q: w.is_valid(q), len(q), repeats=1))
         measured.update(check_batch_per_s=culled, check_batch_per_s_fcl_only=fcl,
                         proven_free_per_s=rate(lambda w=world, q=q: w.proven_free(q), len(q)))
-        proven = world.proven_free(q)
+        proven, colliding = world.proven_free(q), world.proven_colliding(q)
         if np.any(proven & ~valid):
             raise SystemExit(f"{scene}: the batch culls proved a colliding state free")
+        if np.any(colliding & valid):
+            raise SystemExit(f"{scene}: the batch culls proved a free state colliding")
         rows.append({"scene": scene, "links": len(robot.link_names), "valid_fraction": float(valid.mean()),
                      "proven_share_of_free": round(float(proven.sum() / max(valid.sum(), 1)), 3),
+                     "proven_share_of_colliding": round(float(colliding.sum() / max((~valid).sum(), 1)), 3),
                      **{k: round(v) for k, v in measured.items()}, "bounding_volume_speedup": round(culled / fcl, 2)})
 
     header = (f"{'scene':26s} {'FK single/s':>12s} {'FK batch/s':>12s} {'check single/s':>15s} {'check batch/s':>14s} "
-              f"{'FCL only/s':>12s} {'speed-up':>9s} {'valid':>6s} {'culls alone/s':>14s} {'proven':>7s}")
+              f"{'FCL only/s':>12s} {'speed-up':>9s} {'valid':>6s} {'culls alone/s':>14s} {'proven':>7s} {'in contact':>10s}")
     print(header)
     for r in rows:
         print(f"{r['scene']:26s} {r['fk_single_per_s']:12,d} {r['fk_batch_per_s']:12,d} {r['check_single_per_s']:15,d} "
               f"{r['check_batch_per_s']:14,d} {r['check_batch_per_s_fcl_only']:12,d} {r['bounding_volume_speedup']:8.2f}× "
-              f"{r['valid_fraction']:6.1%} {r['proven_free_per_s']:14,d} {r['proven_share_of_free']:7.1%}")
+              f"{r['valid_fraction']:6.1%} {r['proven_free_per_s']:14,d} {r['proven_share_of_free']:7.1%} "
+              f"{r['proven_share_of_colliding']:10.1%}")
     summary = {f"{key}_{r['scene'].split('+')[0]}": r[key] for r in rows
                for key in ("fk_batch_per_s", "check_batch_per_s", "check_batch_per_s_fcl_only", "bounding_volume_speedup",
-                           "check_single_per_s", "proven_free_per_s", "proven_share_of_free")}
+                           "check_single_per_s", "proven_free_per_s", "proven_share_of_free",
+                           "proven_share_of_colliding")}
     print("wrote", write("core", rows, summary))
 
 

@@ -1,8 +1,10 @@
 #pragma once
 // Bounding volumes that rule out a pair of shapes before FCL sees it: a capsule (a segment swept
-// by a ball; a sphere is a capsule of zero length) around every shape, and for box obstacles the
-// box itself. They only ever answer "apart, with room to spare": any pair they cannot separate goes
-// to FCL, which stays the judge of every contact, so culled and unculled checks agree.
+// by a ball; a sphere is a capsule of zero length) around every shape, and for boxes the box
+// itself. They only ever answer "apart, with room to spare": any pair they cannot separate goes
+// to FCL, so culled and unculled checks agree. Inner capsules (inside a shape) let the batch culls
+// prove the other answer for a clear penetration, a tenth of a millimetre deep, which FCL reports
+// too; anything shallower is FCL's to judge.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
