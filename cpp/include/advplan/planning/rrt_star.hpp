@@ -85,7 +85,9 @@ void check_planning_input(const PlanningProblem& problem, const RrtStarSettings&
 struct PlanStats {
   long long iterations = 0;
   long long nodes = 0;
-  long long states_checked = 0;     ///< configurations collision-checked, motion checks included
+  /// Configurations whose verdict a check used, motion checks included (a motion stops at its first
+  /// colliding state; states the batch culls looked at beside it are not counted).
+  long long states_checked = 0;
   long long motion_checks = 0;
   long long cost_evaluations = 0;   ///< prefixes scored plus edge costs computed
   long long cost_batches = 0;       ///< calls of Cost::evaluate
