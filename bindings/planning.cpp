@@ -167,7 +167,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
   py::class_<PlanStats>(m, "PlanStats")
       .def_readonly("iterations", &PlanStats::iterations)
       .def_readonly("nodes", &PlanStats::nodes)
-      .def_readonly("states_checked", &PlanStats::states_checked, "Configurations whose verdict a check used, motions included (a motion stops at its first colliding state).")
+      .def_readonly("states_checked", &PlanStats::states_checked,
+                    "Configurations whose verdict a check used, motions included (a motion stops at its first "
+                    "colliding state).")
       .def_readonly("motion_checks", &PlanStats::motion_checks)
       .def_readonly("cost_evaluations", &PlanStats::cost_evaluations)
       .def_readonly("cost_batches", &PlanStats::cost_batches)
