@@ -467,7 +467,10 @@ static_assert(sizeof(Pose) == 12 * sizeof(V) && sizeof(Point) == 3 * sizeof(V) &
 
 }  // namespace
 
-Verdicts settle(const Model& m, const double* states, double* scratch, bool first_contact_ends) {
+// Flattened: every helper above is inlined into this one exported function, so no code built for
+// this variant's wider vector unit sits outside it (the wheel keeps no symbols for local functions,
+// and test_packaging checks that wide instructions lie only inside the dispatched kernels).
+[[gnu::flatten]] Verdicts settle(const Model& m, const double* states, double* scratch, bool first_contact_ends) {
   // The caller's room, aligned for the vectors (scratch_size leaves a vector's worth to spare).
   const auto address = reinterpret_cast<std::uintptr_t>(scratch);
   double* base = reinterpret_cast<double*>((address + sizeof(V) - 1) / sizeof(V) * sizeof(V));
