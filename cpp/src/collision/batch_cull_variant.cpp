@@ -375,7 +375,8 @@ struct Batch {
       const Mask unsettled = pending & ~shape_apart & ~touching;
       if (any(unsettled) && m.shape_core[8 * shape + 6] > 0.0 && (is_box || obstacle_core.radius > 0.0)) {
         const Capsule& inner = core(shape);
-        touching |= unsettled & (is_box ? capsule_in_box(inner, box, m.proof_margin) : capsules_overlap(inner, obstacle_core, m.proof_margin));
+        touching |= unsettled & (is_box ? capsule_in_box(inner, box, m.proof_margin)
+                                        : capsules_overlap(inner, obstacle_core, m.proof_margin));
       }
       // Done once no lane of `pending` could still be apart or still be proven in contact.
       if (!any(pending & (apart | ~touching))) break;
