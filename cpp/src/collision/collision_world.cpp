@@ -761,7 +761,7 @@ void CollisionWorld::settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, boo
     const int lanes = fill_lanes(first, rows, dof, fill, (*ws).batch);
     const batch_cull::Verdicts settled = impl_->settle(settings_, *ws, false);
     for (int l = 0; l < lanes; ++l) {
-      if (free) free[first + static_cast<std::size_t>(l)] = settled.free >> l & 1u;
+      free[first + static_cast<std::size_t>(l)] = settled.free >> l & 1u;
       if (colliding) colliding[first + static_cast<std::size_t>(l)] = settled.colliding >> l & 1u;
     }
   }

@@ -137,7 +137,8 @@ class CollisionWorld {
   template <class Fill, class Take>
   bool check_in_batches(std::size_t count, std::size_t one_by_one, bool first_contact_ends, const Fill& fill,
                         const Take& take, CollisionWorkspace& ws) const;
-  /// What the batch culls settle of Q's rows (free or colliding may be null); rows named on bad input.
+  /// What the batch culls settle of Q's rows: free (which first takes each row's limits check) and,
+  /// unless null, colliding; rows named on bad input.
   void settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const;
 
   std::shared_ptr<const RobotModel> robot_;
