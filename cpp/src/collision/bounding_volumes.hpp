@@ -168,7 +168,7 @@ inline bool ball_box_apart(const Eigen::Vector3d& centre, double radius, const P
 /// is loose (a long link's capsule, lying along a face, would need its half-length to spare), so
 /// then a separating axis: one of the box's three, or the segment's direction crossed with one of
 /// them. Along an axis n the capsule reaches |n·e| + radius·|n| from its midpoint c (e: half the
-/// segment), the box Σ half_i |n_i| from its centre; apart when |n·c| exceeds both reaches.
+/// segment), the box Σ half_i |n_i| from its centre; apart when |n·c| exceeds the two together.
 inline bool capsule_box_apart(const Capsule& x, const PlacedBox& box) {
   const Eigen::Vector3d a = box.T_box_world * x.a, b = box.T_box_world * x.b;
   const Eigen::Vector3d c = (a + b) / 2, e = (b - a) / 2;
