@@ -218,16 +218,24 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   return far | near_apart;
 }
 
+/// Squared distance from a point in a box's frame to the box.
+[[gnu::always_inline]] inline V outside_box_squared(const Point& local, const double* box) {
+  V sum = splat(0.0);
+  for (int i = 0; i < 3; ++i) {
+    const V outside = max(abs(local.x[i]) - box[12 + i], splat(0.0));
+    sum += outside * outside;
+  }
+  return sum;
+}
+
 /// A ball and a box are apart with `margin` to spare (ball_box_apart).
 [[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, double radius, const double* box, double margin) {
-  V outside2 = splat(0.0);
+  Point local;
   for (int i = 0; i < 3; ++i) {
-    const V local = box[3 * i] * centre.x[0] + box[3 * i + 1] * centre.x[1] + box[3 * i + 2] * centre.x[2] + box[9 + i];
-    const V outside = max(abs(local) - box[12 + i], splat(0.0));
-    outside2 += outside * outside;
+    local.x[i] = box[3 * i] * centre.x[0] + box[3 * i + 1] * centre.x[1] + box[3 * i + 2] * centre.x[2] + box[9 + i];
   }
   const double reach = radius + margin;
-  return outside2 > reach * reach;
+  return outside_box_squared(local, box) > reach * reach;
 }
 
 /// The capsule's segment in the box's frame: its midpoint c and half of it, e.
@@ -262,16 +270,6 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
   Point c, e;
   in_box_frame(x, box, c, e);
   return separated_from_box(c, e, box + 12, x.radius, margin);
-}
-
-/// Squared distance from a point in a box's frame to the box.
-[[gnu::always_inline]] inline V outside_box_squared(const Point& local, const double* box) {
-  V sum = splat(0.0);
-  for (int i = 0; i < 3; ++i) {
-    const V outside = max(abs(local.x[i]) - box[12 + i], splat(0.0));
-    sum += outside * outside;
-  }
-  return sum;
 }
 
 /// Lanes in which a capsule inside a robot shape reaches `depth` into the box: a ball of it, at
