@@ -260,14 +260,17 @@ std::unique_ptr<CollisionWorld> arm_among_shapes(bool bounding_volumes) {
 
 /// Random states, and states within 1e-6 rad of where the validity flips along random motions
 /// (where a bounding volume that cuts too close would show), checked one by one, in batches and
-/// motion-checked by both, with each of the batch culls' variants; what those prove free is free,
-/// what they prove in collision collides.
+/// motion-checked by both (alone, and several motions together), with each of the batch culls'
+/// variants; what those prove free is free, what they prove in collision collides.
 void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& reference, int n) {
   const RobotModel& robot = culled.robot();
   const Eigen::MatrixXd Q = random_configs(robot, 2 * n, 11);
   std::vector<Eigen::VectorXd> states;
   std::vector<bool> valid_state;
   std::vector<std::pair<int, bool>> motions;  // (i, valid) for the motions from a valid state
+  // Motions between valid states (short ones too: a single step, none), their ends and verdicts.
+  std::vector<Eigen::VectorXd> ends;
+  std::vector<char> between_valid;
   int boundaries = 0, valid = 0;
   for (int i = 0; i < n; ++i) {
     const Eigen::VectorXd a = Q.row(2 * i).transpose(), b = Q.row(2 * i + 1).transpose();
@@ -276,6 +279,15 @@ void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& referen
     valid_state.push_back(va);
     valid += va;
     if (va) motions.emplace_back(i, reference.is_motion_valid(a, b, 0.02));
+    if (va && vb) {
+      const Eigen::VectorXd near = a + (b - a) * (0.03 / (b - a).norm());  // two states apart
+      for (const Eigen::VectorXd& end : {b, near, a}) {
+        if (!reference.is_valid(end)) continue;
+        ends.push_back(a);
+        ends.push_back(end);
+        between_valid.push_back(reference.is_motion_valid(a, end, 0.02));
+      }
+    }
     if (va == vb) continue;
     double lo = 0, hi = 1;  // lo has a's validity, hi b's
     while ((hi - lo) * (b - a).norm() > 1e-6) {
@@ -308,7 +320,29 @@ void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& referen
     for (const auto& [i, expected] : motions) {
       ASSERT_EQ(culled.is_motion_valid(Q.row(2 * i).transpose(), Q.row(2 * i + 1).transpose(), 0.02), expected) << "motion " << i;
     }
+    // Together, their states sharing the batch culls' lanes, in groups of several sizes.
+    auto ws = culled.make_workspace();
+    const std::size_t count = between_valid.size();
+    std::vector<const double*> from, to;
+    for (std::size_t m = 0; m < count; ++m) {
+      from.push_back(ends[2 * m].data());
+      to.push_back(ends[2 * m + 1].data());
+    }
+    for (const std::size_t group : {std::size_t{1}, std::size_t{3}, std::size_t{7}, count}) {
+      std::vector<char> together(count, 2);
+      long long states_checked = 0;
+      for (std::size_t first = 0; first < count; first += group) {
+        const std::size_t size = std::min(group, count - first);
+        culled.motions_valid_between_valid(size, from.data() + first, to.data() + first, 0.02, *ws, states_checked,
+                                           together.data() + first);
+      }
+      for (std::size_t m = 0; m < count; ++m) ASSERT_EQ(together[m], between_valid[m]) << "motion " << m << " in groups of " << group;
+      EXPECT_GT(states_checked, 0);
+    }
   }
+  const auto colliding = std::count(between_valid.begin(), between_valid.end(), 0);
+  EXPECT_GT(colliding, 0);
+  EXPECT_LT(colliding, static_cast<long>(between_valid.size()));
 }
 
 }  // namespace

@@ -80,6 +80,20 @@ constexpr char kCapsulePlaced = 1, kObjectPosed = 2;
 constexpr int kCullWindow = 32, kCullWorthwhile = 8;
 constexpr long long kCullPause = 4096;
 
+/// batch ← states first, first + 1, … (fill(k, row) writes state k), as many as there are of
+/// `count` up to batch_cull::kLanes, unused lanes repeating the last; returns how many are real.
+template <class Fill>
+int fill_lanes(std::size_t first, std::size_t count, int dof, const Fill& fill, std::vector<double>& batch) {
+  const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
+  for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + static_cast<std::size_t>(std::min(l, lanes - 1)), batch.data() + l * dof);
+  return lanes;
+}
+
+/// Lane l's state of a batch.
+Eigen::Map<const Eigen::VectorXd> lane_state(const std::vector<double>& batch, int l, int dof) {
+  return Eigen::Map<const Eigen::VectorXd>(batch.data() + l * dof, dof);
+}
+
 }  // namespace
 
 class CollisionWorkspace {
@@ -93,7 +107,11 @@ class CollisionWorkspace {
   Eigen::VectorXd scratch;                                        ///< an interpolated state
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
-  std::vector<long long> order;                                   ///< a motion's states, in checking order
+  std::vector<long long> order;            ///< motions' interior states (i of n), each motion's in checking order
+  std::vector<std::size_t> order_begin;    ///< per motion: where its states start in `order` (one more: the end)
+  std::vector<long long> steps;            ///< per motion: n, its states being i / n of the way
+  std::vector<std::pair<std::size_t, std::size_t>> unsettled;  ///< (motion, its state number) the batch culls left
+  std::vector<std::size_t> live;                               ///< motions with states still to check
   /// The batch culls' recent record: lanes filled and settled in the current window of calls, and
   /// how many states still to check one by one after a window in which they settled too few (the
   /// meshed Panda's loose bounding spheres prove none free: there they only cost).
@@ -291,6 +309,26 @@ struct CollisionWorld::Impl {
   batch_cull::Verdicts settle(const CollisionSettings& settings, CollisionWorkspace& ws, bool first_contact_ends) const {
     if (!settings.bounding_volumes) return {};
     return settle_kernel(cull.model, ws.batch.data(), ws.cull_scratch.data(), first_contact_ends);
+  }
+
+  /// settle() for a call whose first `lanes` states are real, unless the culls are paused; keeps
+  /// their record (kCullWorthwhile). Which answers come back never depends on this, only how fast:
+  /// every state they do not settle is checked alone.
+  batch_cull::Verdicts settle_unless_paused(const CollisionSettings& settings, CollisionWorkspace& ws, int lanes,
+                                            bool first_contact_ends) const {
+    if (ws.paused_states > 0) {
+      ws.paused_states -= lanes;
+      return {};
+    }
+    const batch_cull::Verdicts settled = settle(settings, ws, first_contact_ends);
+    const unsigned real = (1u << lanes) - 1;
+    ws.window_lanes += lanes;
+    ws.window_settled += std::popcount((settled.free | settled.colliding) & real);
+    if (++ws.window_calls == kCullWindow) {
+      if (ws.window_settled * kCullWorthwhile < ws.window_lanes) ws.paused_states = kCullPause;
+      ws.window_calls = ws.window_lanes = ws.window_settled = 0;
+    }
+    return settled;
   }
 
   std::mutex pool_mutex;
@@ -623,13 +661,17 @@ void CollisionWorld::is_valid_batch(const Eigen::Ref<const Eigen::MatrixXd>& Q, 
     if (out[i]) within.push_back(i);
   }
   auto ws = borrow_workspace();
-  check_in_batches(
-      within.size(), 0, false, [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, Q.cols()) = Q.row(within[k]); },
-      [&](std::size_t k, bool is_free) {
-        out[within[k]] = is_free;
-        return true;
-      },
-      *ws);
+  const int dof = robot_->dof();
+  const auto fill = [&](std::size_t k, double* row) { Eigen::Map<Eigen::RowVectorXd>(row, dof) = Q.row(within[k]); };
+  for (std::size_t first = 0; first < within.size(); first += batch_cull::kLanes) {
+    const int lanes = fill_lanes(first, within.size(), dof, fill, (*ws).batch);
+    const batch_cull::Verdicts settled = impl_->settle_unless_paused(settings_, *ws, lanes, false);
+    for (int l = 0; l < lanes; ++l) {
+      const bool is_free = !(settled.colliding >> l & 1u) &&
+                           ((settled.free >> l & 1u) || !impl_->collides(*robot_, settings_, lane_state((*ws).batch, l, dof), *ws));
+      out[within[first + static_cast<std::size_t>(l)]] = is_free;
+    }
+  }
 }
 
 bool CollisionWorld::is_motion_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
@@ -665,87 +707,96 @@ bool CollisionWorld::is_motion_valid_from_valid(const Eigen::Ref<const Eigen::Ve
 bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
                                                    const Eigen::Ref<const Eigen::VectorXd>& b, double resolution,
                                                    CollisionWorkspace& ws, long long& states_checked) const {
-  const double length = (b - a).norm();
-  const auto n = static_cast<long long>(std::ceil(length / resolution));
-  if (n <= 1) return true;
-  // Interior states i/n, i = 1 … n−1, in van der Corput order: i is visited at the level of its
-  // lowest set bit, so the first checks halve the motion, the next quarter it, and so on.
+  const double* from = a.data();
+  const double* to = b.data();
+  char valid = 0;
+  motions_valid_between_valid(1, &from, &to, resolution, ws, states_checked, &valid);
+  return valid != 0;
+}
+
+void CollisionWorld::motions_valid_between_valid(std::size_t count, const double* const* from, const double* const* to,
+                                                 double resolution, CollisionWorkspace& ws, long long& states_checked,
+                                                 char* valid) const {
+  const int dof = robot_->dof();
+  // Each motion's interior states i / n, i = 1 … n−1, in van der Corput order: i is visited at the
+  // level of its lowest set bit, so the first checks halve the motion, the next quarter it, and so on.
   std::vector<long long>& order = ws.order;
   order.clear();
-  long long top = 1;
-  while (top < n) top <<= 1;
-  for (long long stride = top; stride >= 1; stride >>= 1) {
-    for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
+  ws.order_begin.clear();
+  ws.steps.clear();
+  for (std::size_t m = 0; m < count; ++m) {
+    const Eigen::Map<const Eigen::VectorXd> a(from[m], dof), b(to[m], dof);
+    const auto n = static_cast<long long>(std::ceil((b - a).norm() / resolution));
+    ws.order_begin.push_back(order.size());
+    ws.steps.push_back(n);
+    long long top = 1;
+    while (top < n) top <<= 1;
+    for (long long stride = top; stride >= 1; stride >>= 1) {
+      for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
+    }
+    valid[m] = 1;
   }
-  // Four at a time from the first: the batch culls prove most colliding motions in contact at
-  // once (before they could prove contacts, the midpoint and a quarter went alone first; batching
-  // from the first state now takes 42 % fewer instructions on the primitive Panda, as many on the arm).
-  const Eigen::Index dof = a.size();
-  return check_in_batches(
-      order.size(), 0, true,
-      [&](std::size_t k, double* row) {
-        const double t = static_cast<double>(order[k]) / static_cast<double>(n);
-        for (Eigen::Index d = 0; d < dof; ++d) row[d] = a[d] + (b[d] - a[d]) * t;
-      },
-      [&](std::size_t, bool is_free) {
+  ws.order_begin.push_back(order.size());
+  // The motions' states side by side through the batch culls, batch_cull::kLanes at a time: the
+  // first of each motion, then the second of each still valid, and so on. A motion that collides
+  // near its middle (most of a planner's candidate parents and rewires in a cluttered scene) then
+  // costs a lane, not a call; a call that holds one motion's states alone stops at its first
+  // proven contact. The states they leave unsettled are checked one by one after them all: a
+  // contact proven later in a motion spares those (far dearer) checks.
+  const auto state_of = [&](std::size_t m, std::size_t level, double* row) {
+    const double t = static_cast<double>(order[ws.order_begin[m] + level]) / static_cast<double>(ws.steps[m]);
+    for (int d = 0; d < dof; ++d) row[d] = from[m][d] + (to[m][d] - from[m][d]) * t;
+  };
+  ws.unsettled.clear();
+  // live: the motions with states left at `level`, in order; the next state to take is live[next]'s.
+  std::vector<std::size_t>& live = ws.live;
+  live.clear();
+  for (std::size_t m = 0; m < count; ++m) {
+    if (ws.order_begin[m] < ws.order_begin[m + 1]) live.push_back(m);
+  }
+  std::size_t level = 0, next = 0;
+  std::size_t motion_of[batch_cull::kLanes], level_of[batch_cull::kLanes];
+  while (true) {
+    int lanes = 0;
+    while (lanes < batch_cull::kLanes && !live.empty()) {
+      if (next == live.size()) {  // the level's last: on to the next, without those done
+        ++level;
+        std::erase_if(live, [&](std::size_t m) { return !valid[m] || ws.order_begin[m] + level >= ws.order_begin[m + 1]; });
+        next = 0;
+        continue;
+      }
+      const std::size_t m = live[next++];
+      if (!valid[m]) continue;
+      state_of(m, level, ws.batch.data() + lanes * dof);
+      motion_of[lanes] = m;
+      level_of[lanes++] = level;
+    }
+    if (lanes == 0) break;
+    for (int l = lanes; l < batch_cull::kLanes; ++l) std::copy_n(ws.batch.data() + (lanes - 1) * dof, dof, ws.batch.data() + l * dof);
+    const bool one_motion = std::all_of(motion_of, motion_of + lanes, [&](std::size_t m) { return m == motion_of[0]; });
+    const batch_cull::Verdicts settled = impl_->settle_unless_paused(settings_, ws, lanes, one_motion);
+    // States proven in contact first: each ends its motion.
+    for (int l = 0; l < lanes; ++l) {
+      if ((settled.colliding >> l & 1u) && valid[motion_of[l]]) {
+        valid[motion_of[l]] = 0;
         ++states_checked;
-        return is_free;
-      },
-      ws);
-}
-
-namespace {
-
-/// ws.batch ← states first, first + 1, … (fill(k, row) writes state k), as many as there are of
-/// `count` up to batch_cull::kLanes, unused lanes repeating the last; returns how many are real.
-template <class Fill>
-int fill_lanes(std::size_t first, std::size_t count, int dof, const Fill& fill, std::vector<double>& batch) {
-  const int lanes = static_cast<int>(std::min<std::size_t>(batch_cull::kLanes, count - first));
-  for (int l = 0; l < batch_cull::kLanes; ++l) fill(first + static_cast<std::size_t>(std::min(l, lanes - 1)), batch.data() + l * dof);
-  return lanes;
-}
-
-}  // namespace
-
-template <class Fill, class Take>
-bool CollisionWorld::check_in_batches(std::size_t count, std::size_t one_by_one, bool first_contact_ends, const Fill& fill,
-                                      const Take& take, CollisionWorkspace& ws) const {
-  const int dof = robot_->dof();
-  const std::size_t start = std::min(count, one_by_one);
-  for (std::size_t k = 0; k < start; ++k) {
-    fill(k, ws.batch.data());
-    const bool is_free = !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data(), dof), ws);
-    if (!take(k, is_free)) return false;
-  }
-  for (std::size_t first = start; first < count; first += batch_cull::kLanes) {
-    const int lanes = fill_lanes(first, count, dof, fill, ws.batch);
-    const unsigned real = (1u << lanes) - 1;
-    batch_cull::Verdicts settled;
-    if (ws.paused_states > 0) {
-      ws.paused_states -= lanes;
-    } else {
-      settled = impl_->settle(settings_, ws, first_contact_ends);
-      // Which answers come back never depends on this, only how fast: every state the culls do
-      // not settle is checked alone.
-      ws.window_lanes += lanes;
-      ws.window_settled += std::popcount((settled.free | settled.colliding) & real);
-      if (++ws.window_calls == kCullWindow) {
-        if (ws.window_settled * kCullWorthwhile < ws.window_lanes) ws.paused_states = kCullPause;
-        ws.window_calls = ws.window_lanes = ws.window_settled = 0;
       }
     }
-    // States proven in contact first: a motion ends at the first.
     for (int l = 0; l < lanes; ++l) {
-      if ((settled.colliding >> l & 1u) && !take(first + l, false)) return false;
-    }
-    for (int l = 0; l < lanes; ++l) {
-      if (settled.colliding >> l & 1u) continue;
-      const bool is_free = (settled.free >> l & 1u) ||
-                           !impl_->collides(*robot_, settings_, Eigen::Map<const Eigen::VectorXd>(ws.batch.data() + l * dof, dof), ws);
-      if (!take(first + l, is_free)) return false;
+      if (!valid[motion_of[l]]) continue;
+      if (settled.free >> l & 1u) {
+        ++states_checked;
+      } else {
+        ws.unsettled.emplace_back(motion_of[l], level_of[l]);
+      }
     }
   }
-  return true;
+  for (const auto& [m, state] : ws.unsettled) {
+    if (!valid[m]) continue;
+    ++states_checked;
+    state_of(m, state, ws.batch.data());
+    if (impl_->collides(*robot_, settings_, lane_state(ws.batch, 0, dof), ws)) valid[m] = 0;
+  }
 }
 
 void CollisionWorld::settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const {

@@ -43,6 +43,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// Candidate parents whose motions choose_parent checks together, once the cheapest has failed.
+constexpr std::size_t kParentsChecked = 4;
+
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 /// Adds the time of a scope to a counter.
@@ -185,6 +188,9 @@ class Solver {
     return to_known_valid ? world_.is_motion_valid_between_valid(from, to, s_.resolution, *ws_, checked)
                           : world_.is_motion_valid_from_valid(from, to, s_.resolution, *ws_, checked);
   }
+  /// motion_known_ for the neighbours in `slots`: their motions to q_new_ (from q_new_ with
+  /// `from_new`: a rewire's direction), each between valid states, checked together.
+  void check_motions(const std::vector<int>& slots, bool from_new);
   /// Appends prefix root → node (+ the extra state, if given) to batch_.
   void push_prefix(int node, const double* extra_state, const double* extra_feature);
   void evaluate_batch(std::vector<double>& out);
@@ -269,7 +275,9 @@ class Solver {
   /// when a joint-distance cost or the prefix bounds need it: the edge lengths of choose-parent and
   /// rewiring alike.
   std::vector<double> distance_;
-  std::vector<int> order_, rewire_nodes_, slots_;
+  std::vector<int> order_, rewire_nodes_, slots_, checking_;
+  std::vector<const double*> motion_from_, motion_to_;
+  std::vector<char> verdicts_;
   std::vector<std::pair<double, int>> ranked_;  ///< choose_parent's heap of (cost, slot)
   std::vector<char> scored_;
   std::vector<char> motion_known_;  ///< per neighbour: 0 unknown, 1 valid, 2 invalid
@@ -601,12 +609,21 @@ int Solver::choose_parent() {
       const auto after = std::greater<std::pair<double, int>>();
       std::make_heap(ranked_.begin(), ranked_.end(), after);
       parent_slot = near_slot;
-      for (auto end = ranked_.end(); end != ranked_.begin(); --end) {
-        std::pop_heap(ranked_.begin(), end, after);
-        if (try_slot((end - 1)->second)) {
-          parent_slot = (end - 1)->second;
-          break;
+      // The next cheapest few at a time, their motions checked together: most collide (in a
+      // cluttered scene, dozens per new node), and together each such takes a lane of the batch
+      // culls, not a call. The first valid of them is the pick, as one by one. (For a path-
+      // dependent cost, one at a time: the bounded search checks so, and must check the same.)
+      const std::size_t together = additive_ ? kParentsChecked : 1;
+      for (auto end = ranked_.end(); end != ranked_.begin() && parent_slot == near_slot;) {
+        checking_.clear();
+        while (checking_.size() < together && end != ranked_.begin()) {
+          std::pop_heap(ranked_.begin(), end, after);
+          --end;
+          checking_.push_back(end->second);
         }
+        check_motions(checking_, false);
+        const auto valid = std::find_if(checking_.begin(), checking_.end(), [&](int slot) { return motion_known_[slot] == 1; });
+        if (valid != checking_.end()) parent_slot = *valid;
       }
       if (parent_slot == near_slot) motion_known_[near_slot] = 1;
     }
@@ -737,9 +754,14 @@ void Solver::rewire(int node) {
 
 void Solver::rewire_additive(int node) {
   auto& stats = result_.stats;
-  // One pass over the neighbours, in slot order. The new node's cost stays put (its ancestors are
-  // never moved), and each comparison reads the neighbour's cost as the rewires before left it.
+  // The new node's cost stays put (its ancestors are never moved), and a rewire only lowers costs
+  // (of the rewired node's subtree). So the neighbours that would be cheaper through the new node
+  // now are all that can be rewired: their motions are checked together first. Then one pass in
+  // slot order, each comparison reading the neighbour's cost as the rewires before left it.
   const double through = tree_.cost[node];
+  rewire_cost_.resize(neighbours_.size());  // per slot: the neighbour's cost through the new node
+  slots_.clear();
+  checking_.clear();
   for (std::size_t slot = 0; slot < neighbours_.size(); ++slot) {
     const int n = static_cast<int>(neighbours_[slot]);
     double cost;
@@ -752,14 +774,38 @@ void Solver::rewire_additive(int node) {
       cost = through + edge(node, tree_.state(n), tree_.feature(n));
       if (!(cost < tree_.cost[n] - 1e-12)) continue;
     }
-    if (motion_known_[slot] == 0) motion_known_[slot] = motion_valid(q_new_, tree_.q(n), true) ? 1 : 2;
-    if (motion_known_[slot] != 1) continue;
+    rewire_cost_[slot] = cost;
+    slots_.push_back(static_cast<int>(slot));
+    if (motion_known_[slot] == 0) checking_.push_back(static_cast<int>(slot));
+  }
+  check_motions(checking_, true);
+  for (const int slot : slots_) {
+    const int n = static_cast<int>(neighbours_[static_cast<std::size_t>(slot)]);
+    const double cost = rewire_cost_[static_cast<std::size_t>(slot)];
+    if (!(cost < tree_.cost[n] - 1e-12) || motion_known_[static_cast<std::size_t>(slot)] != 1) continue;
     const double delta = cost - tree_.cost[n];
     tree_.reparent(n, node);
     tree_.cost[n] = cost;
     ++stats.rewires;
     shift_subtree_cost(n, delta);
   }
+}
+
+void Solver::check_motions(const std::vector<int>& slots, bool from_new) {
+  if (slots.empty()) return;
+  ScopedTimer timer(result_.stats.time_collision_s);
+  result_.stats.motion_checks += static_cast<long long>(slots.size());
+  motion_from_.clear();
+  motion_to_.clear();
+  for (const int slot : slots) {
+    const double* node = tree_.state(static_cast<int>(neighbours_[static_cast<std::size_t>(slot)]));
+    motion_from_.push_back(from_new ? q_new_.data() : node);
+    motion_to_.push_back(from_new ? node : q_new_.data());
+  }
+  verdicts_.resize(slots.size());
+  world_.motions_valid_between_valid(slots.size(), motion_from_.data(), motion_to_.data(), s_.resolution, *ws_,
+                                     result_.stats.states_checked, verdicts_.data());
+  for (std::size_t i = 0; i < slots.size(); ++i) motion_known_[static_cast<std::size_t>(slots[i])] = verdicts_[i] ? 1 : 2;
 }
 
 void Solver::approximate() {

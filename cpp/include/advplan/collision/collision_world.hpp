@@ -99,6 +99,11 @@ class CollisionWorld {
   /// the states between them are checked.
   bool is_motion_valid_between_valid(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b,
                                      double resolution, CollisionWorkspace& ws, long long& states_checked) const;
+  /// The same for `count` motions from[m] → to[m] (dof numbers each) at once: valid[m] ← whether
+  /// motion m is valid, each the verdict is_motion_valid_between_valid gives it. Their states share
+  /// the batch culls' calls, so that motions colliding near their middles take a lane each.
+  void motions_valid_between_valid(std::size_t count, const double* const* from, const double* const* to, double resolution,
+                                   CollisionWorkspace& ws, long long& states_checked, char* valid) const;
   /// For planners: validity of a well-formed q (limits and collisions, no argument checks).
   bool is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>& q, CollisionWorkspace& ws) const;
 
@@ -128,15 +133,6 @@ class CollisionWorld {
   /// Q's column count and every row's numbers (errors name the row); within_limits[i] ← whether
   /// row i is within the joint limits.
   void check_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* within_limits) const;
-  /// `count` states, each written by fill(k, row): the first `one_by_one` through the one-state
-  /// check, the rest through the batch culls several at a time (unless they have lately settled
-  /// too few in this workspace) and those they do not settle through the one-state check;
-  /// take(k, is_free) for each, stopping (and returning false) when it returns false: in order,
-  /// but within a batch the states proven in contact first (with first_contact_ends, the batch
-  /// culls stop at one: for a motion, which take ends there).
-  template <class Fill, class Take>
-  bool check_in_batches(std::size_t count, std::size_t one_by_one, bool first_contact_ends, const Fill& fill,
-                        const Take& take, CollisionWorkspace& ws) const;
   /// What the batch culls settle of Q's rows: free (which first takes each row's limits check) and,
   /// unless null, colliding; rows named on bad input.
   void settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const;
