@@ -97,7 +97,8 @@ TEST(ScanKernels, EveryVariantKeepsThePlainLoopsNodesWithinARadius) {
   }
 }
 
-// The scan and the k-d tree must give the same answers: grown past kScanNearest, with radii that
+// The scan and the k-d tree must give the same answers: grown past kScanNearest (and through the
+// tree's rebuilds, so that answers mix what it holds with the tail the scan adds), with radii that
 // return a few nodes (k-d tree) and a large share of them (scan). Each answer's squared distances
 // are the ones a joint-distance edge cost sums (Σᵢ (bᵢ − aᵢ)², in index order), to the bit.
 TEST(NearestNeighbors, MatchesBruteForceWhileGrowing) {

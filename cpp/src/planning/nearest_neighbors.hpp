@@ -8,9 +8,12 @@
 //   for each x86-64 level and run on the widest the CPU has (planning/scan_kernels.hpp). The
 //   planner's radius queries return a good part of the tree (r = γ (ln n / n)^(1/d) is over a
 //   radian in 7-D for thousands of nodes), and there a k-d tree visits almost every leaf anyway;
-// - nanoflann's dynamic k-d tree (a logarithmic forest of static trees), cheaper when the answer is
-//   a small part of a large tree: the nearest node beyond kScanNearest nodes, a radius or k-nearest
-//   query that returns less than 1/kScanShare of the nodes.
+// - a k-d tree (nanoflann's), cheaper when the answer is a small part of a large tree: the nearest
+//   node beyond kScanNearest nodes, a radius or k-nearest query that returns less than 1/kScanShare
+//   of the nodes. It is one static tree over the nodes but the latest few (at most 1/kTailShare of
+//   those it holds), which the scan adds to its answers, rebuilt when they grow more: one search of
+//   one tree, where nanoflann's dynamic index (a logarithmic forest of static trees) searched
+//   every tree of the forest.
 // Both give the same set, in the same order (by index, or nearest first then by index), so which one
 // answers changes the time of a query, not its answer — but for exact ties in distance, which random
 // states do not produce: the k-d tree orders those as it finds them.
@@ -23,6 +26,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -41,9 +45,13 @@ class NearestNeighbors {
   /// visit most of its leaves for them too.
   static constexpr std::size_t kScanShare = 16;
 
+  /// The k-d tree leaves out at most 1/kTailShare as many nodes as it holds (the latest).
+  static constexpr std::size_t kTailShare = 8;
+
   /// `states` holds dof doubles per node and must outlive this object; nodes are added in order.
   NearestNeighbors(const std::vector<double>& states, int dof)
-      : adaptor_{states, dof}, index_(dof, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+      : adaptor_{states, dof, 0},
+        index_(dof, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {}
 
   std::size_t size() const { return size_; }
 
@@ -55,23 +63,21 @@ class NearestNeighbors {
     if (index % kLanes == 0) blocks_.resize(blocks_.size() + dof * kLanes, std::numeric_limits<double>::infinity());
     double* block = blocks_.data() + (index / kLanes) * dof * kLanes;
     for (std::size_t d = 0; d < dof; ++d) block[d * kLanes + index % kLanes] = adaptor_.states[index * dof + d];
-    index_.addPoints(index, index);
     ++size_;
+    // The tree takes every whole block once the tail outgrows its share (the tail starts a block).
+    if (size_ > kScanNearest && (size_ - adaptor_.count) * kTailShare > adaptor_.count + kScanNearest) {
+      adaptor_.count = size_ / kLanes * kLanes;
+      index_.buildIndex();
+    }
   }
 
   /// The nearest node.
   std::size_t nearest(const double* query) const {
-    if (size_ > kScanNearest) {
-      std::size_t index = 0;
-      double distance = 0.0;
-      nanoflann::KNNResultSet<double, std::size_t, std::size_t> result(1);
-      result.init(&index, &distance);
-      index_.findNeighbors(result, query, nanoflann::SearchParams());
-      return index;
-    }
     double best = std::numeric_limits<double>::infinity();
     std::size_t found = 0;
-    scan(query, [&](std::size_t first, const double* squared) {
+    // The tail by the scan (all of the nodes while they are few), then the tree, which only
+    // improves on it.
+    scan(query, adaptor_.count / kLanes, [&](std::size_t first, const double* squared) {
       for (int lane = 0; lane < kLanes; ++lane) {
         if (squared[lane] < best) {
           best = squared[lane];
@@ -79,38 +85,46 @@ class NearestNeighbors {
         }
       }
     });
+    if (adaptor_.count > 0) {
+      const double tail_best = best;
+      const std::size_t tail_found = found;
+      nanoflann::KNNResultSet<double, std::size_t, std::size_t> result(1);
+      result.init(&found, &best);
+      result.addPoint(tail_best, tail_found);  // the tail's nearest, or +∞ for an empty tail
+      index_.findNeighbors(result, query, nanoflann::SearchParams());
+    }
     return found;
   }
 
   /// The squared distances of the last k_nearest / within_radius / nearest_within_radius answer,
   /// one per node in its order: what the planner's edge costs can reuse (see the header comment:
   /// either structure computes them the same way).
-  const std::vector<double>& squared_distances() const { return squared_; }
+  std::span<const double> squared_distances() const { return answer_squared_; }
 
-  /// The k nearest nodes, nearest first.
+  /// The k nearest nodes, nearest first (ties by index).
   void k_nearest(const double* query, std::size_t k, std::vector<std::size_t>& out) {
+    matches_.clear();
     if (k * kScanShare < size_) {
       indices_.resize(k);
-      squared_.resize(k);
+      tree_squared_.resize(k);
       nanoflann::KNNResultSet<double, std::size_t, std::size_t> result(k);
-      result.init(indices_.data(), squared_.data());
+      result.init(indices_.data(), tree_squared_.data());
       index_.findNeighbors(result, query, nanoflann::SearchParams());
-      out.assign(indices_.begin(), indices_.begin() + static_cast<std::ptrdiff_t>(result.size()));
-      squared_.resize(out.size());
-      return;
+      for (std::size_t j = 0; j < result.size(); ++j) matches_.emplace_back(tree_squared_[j], indices_[j]);
+      add_tail(query, std::numeric_limits<double>::infinity());
+    } else {
+      scan(query, 0, [&](std::size_t first, const double* squared) {
+        for (int lane = 0; lane < kLanes; ++lane) matches_.emplace_back(squared[lane], first + static_cast<std::size_t>(lane));
+      });
+      matches_.resize(size_);  // the last block's unused lanes
     }
-    matches_.clear();
-    scan(query, [&](std::size_t first, const double* squared) {
-      for (int lane = 0; lane < kLanes; ++lane) matches_.emplace_back(squared[lane], first + static_cast<std::size_t>(lane));
-    });
-    matches_.resize(size_);  // the last block's unused lanes
     keep_nearest(k, out);
   }
 
   /// Every node within `radius` (strictly), in index order.
   void within_radius(const double* query, double radius, std::vector<std::size_t>& out) {
     if (collect_within(query, radius)) {
-      out.assign(scan_index_.begin(), scan_index_.begin() + static_cast<std::ptrdiff_t>(squared_.size()));
+      out.assign(scan_index_.begin(), scan_index_.begin() + static_cast<std::ptrdiff_t>(answer_squared_.size()));
       return;
     }
     std::sort(matches_.begin(), matches_.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
@@ -121,24 +135,35 @@ class NearestNeighbors {
   void nearest_within_radius(const double* query, double radius, std::size_t k, std::vector<std::size_t>& out) {
     if (collect_within(query, radius)) {
       matches_.clear();
-      for (std::size_t j = 0; j < squared_.size(); ++j) matches_.emplace_back(squared_[j], scan_index_[j]);
+      for (std::size_t j = 0; j < answer_squared_.size(); ++j) matches_.emplace_back(answer_squared_[j], scan_index_[j]);
     }
     keep_nearest(k, out);
   }
 
  private:
-  /// Calls visit(first, squared) for each block: squared[lane] is the squared distance of node
-  /// first + lane (+∞ for the last block's unused lanes).
+  /// Calls visit(first, squared) for each block from block `first_block` on: squared[lane] is the
+  /// squared distance of node first + lane (+∞ for the last block's unused lanes).
   template <class Visit>
-  void scan(const double* query, Visit&& visit) const {
-    const std::size_t block_count = blocks_.size() / (static_cast<std::size_t>(adaptor_.dof) * kLanes);
-    scanned_squared_.resize(block_count * kLanes);
-    distances_kernel_(blocks_.data(), block_count, adaptor_.dof, query, scanned_squared_.data());
-    for (std::size_t b = 0; b < block_count; ++b) visit(b * kLanes, scanned_squared_.data() + b * kLanes);
+  void scan(const double* query, std::size_t first_block, Visit&& visit) const {
+    const auto block_size = static_cast<std::size_t>(adaptor_.dof) * kLanes;
+    const std::size_t block_count = blocks_.size() / block_size - first_block;
+    grow(scanned_squared_, block_count * kLanes);
+    distances_kernel_(blocks_.data() + first_block * block_size, block_count, adaptor_.dof, query, scanned_squared_.data());
+    for (std::size_t b = 0; b < block_count; ++b) visit((first_block + b) * kLanes, scanned_squared_.data() + b * kLanes);
+  }
+
+  /// Appends to matches_ the nodes the k-d tree leaves out that are within sqrt(limit) (strictly).
+  void add_tail(const double* query, double limit) {
+    scan(query, adaptor_.count / kLanes, [&](std::size_t first, const double* squared) {
+      for (int lane = 0; lane < kLanes; ++lane) {
+        const std::size_t index = first + static_cast<std::size_t>(lane);
+        if (index < size_ && squared[lane] < limit) matches_.emplace_back(squared[lane], index);
+      }
+    });
   }
 
   /// Every node within `radius`, by the scan or the k-d tree: true when the scan found them
-  /// (scan_index_[0 … n) ← their indices, squared_ ← their n squared distances, in index order),
+  /// (scan_index_[0 … n) ← their indices, answer_squared_ ← their n squared distances, in index order),
   /// false when the k-d tree did (matches_ ← (squared distance, index), in its order).
   bool collect_within(const double* query, double radius) {
     const double limit = radius * radius;
@@ -151,16 +176,25 @@ class NearestNeighbors {
       nanoflann::RadiusResultSet<double, std::size_t> result(limit, tree_matches_);
       index_.findNeighbors(result, query, nanoflann::SearchParams());
       for (const auto& [index, squared] : tree_matches_) matches_.emplace_back(squared, index);
+      add_tail(query, limit);
       previous_matches_ = matches_.size();
       return false;
     }
     const std::size_t block_count = blocks_.size() / (static_cast<std::size_t>(adaptor_.dof) * kLanes);
-    scan_index_.resize(block_count * kLanes);
-    squared_.resize(block_count * kLanes);
-    const std::size_t found = within_kernel_(blocks_.data(), block_count, adaptor_.dof, query, limit, scan_index_.data(), squared_.data());
-    squared_.resize(found);
+    grow(scan_index_, block_count * kLanes);
+    grow(scan_squared_, block_count * kLanes);
+    const std::size_t found =
+        within_kernel_(blocks_.data(), block_count, adaptor_.dof, query, limit, scan_index_.data(), scan_squared_.data());
+    answer_squared_ = {scan_squared_.data(), found};
     previous_matches_ = found;
     return true;
+  }
+
+  /// Room for at least n in a scratch vector that never shrinks: shrunk and grown again, a vector
+  /// zero-fills what it grows by (for a radius scan, the whole tree's worth every query).
+  template <class T>
+  static void grow(std::vector<T>& scratch, std::size_t n) {
+    if (scratch.size() < n) scratch.resize(n);
   }
 
   /// out ← the k nearest of matches_, nearest first, ties by index.
@@ -181,20 +215,22 @@ class NearestNeighbors {
       out.push_back(index);
       squared_.push_back(squared);
     }
+    answer_squared_ = squared_;
   }
 
+  /// The nodes the k-d tree holds: the first `count`.
   struct Adaptor {
     const std::vector<double>& states;
     int dof;
-    std::size_t kdtree_get_point_count() const { return states.size() / static_cast<std::size_t>(dof); }
+    std::size_t count;
+    std::size_t kdtree_get_point_count() const { return count; }
     double kdtree_get_pt(std::size_t index, std::size_t dim) const { return states[index * static_cast<std::size_t>(dof) + dim]; }
     template <class Box>
     bool kdtree_get_bbox(Box&) const {
       return false;
     }
   };
-  using Index = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, -1,
-                                                           std::size_t>;
+  using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, -1, std::size_t>;
   Adaptor adaptor_;
   Index index_;
   std::size_t size_ = 0;
@@ -203,9 +239,12 @@ class NearestNeighbors {
   scan_kernels::BlockDistances distances_kernel_ = scan_kernels::fastest();
   scan_kernels::BlocksWithin within_kernel_ = scan_kernels::fastest_within();
   mutable std::vector<double> scanned_squared_;  ///< the scan's squared distances, kLanes per block
-  std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer, squared_.size() nodes (room for every lane)
+  std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer, answer_squared_.size() nodes (room for every lane)
+  std::vector<double> scan_squared_;       ///< its squared distances (room for every lane)
   std::vector<std::size_t> indices_;
-  std::vector<double> squared_;  ///< of the last answer, aligned with it
+  std::vector<double> tree_squared_;
+  std::vector<double> squared_;  ///< the squared distances of an answer taken from matches_
+  std::span<const double> answer_squared_;  ///< the last answer's: squared_, or the radius scan's
   std::vector<std::pair<std::size_t, double>> tree_matches_;
   std::vector<std::pair<double, std::size_t>> matches_;  ///< (squared distance, index)
 };
