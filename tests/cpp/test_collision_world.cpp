@@ -278,7 +278,10 @@ void expect_culling_agrees(CollisionWorld& culled, const CollisionWorld& referen
     states.push_back(a);
     valid_state.push_back(va);
     valid += va;
-    if (va) motions.emplace_back(i, reference.is_motion_valid(a, b, 0.02));
+    if (va) {
+      motions.emplace_back(i, reference.is_motion_valid(a, b, 0.02));
+      if (!vb) ASSERT_FALSE(motions.back().second) << "motion " << i << " ends in a collision";
+    }
     if (va && vb) {
       const Eigen::VectorXd near = a + (b - a) * (0.03 / (b - a).norm());  // two states apart
       for (const Eigen::VectorXd& end : {b, near, a}) {

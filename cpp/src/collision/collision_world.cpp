@@ -699,9 +699,15 @@ bool CollisionWorld::is_valid_unchecked(const Eigen::Ref<const Eigen::VectorXd>&
 bool CollisionWorld::is_motion_valid_from_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
                                                 const Eigen::Ref<const Eigen::VectorXd>& b, double resolution,
                                                 CollisionWorkspace& ws, long long& states_checked) const {
-  ++states_checked;
-  if (!is_valid_unchecked(b, ws)) return false;
-  return is_motion_valid_between_valid(a, b, resolution, ws, states_checked);
+  if (!robot_->within_limits(b)) {
+    ++states_checked;
+    return false;
+  }
+  const double* from = a.data();
+  const double* to = b.data();
+  char valid = 0;
+  check_motions(1, &from, &to, resolution, true, ws, states_checked, &valid);
+  return valid != 0;
 }
 
 bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen::VectorXd>& a,
@@ -710,16 +716,23 @@ bool CollisionWorld::is_motion_valid_between_valid(const Eigen::Ref<const Eigen:
   const double* from = a.data();
   const double* to = b.data();
   char valid = 0;
-  motions_valid_between_valid(1, &from, &to, resolution, ws, states_checked, &valid);
+  check_motions(1, &from, &to, resolution, false, ws, states_checked, &valid);
   return valid != 0;
 }
 
 void CollisionWorld::motions_valid_between_valid(std::size_t count, const double* const* from, const double* const* to,
                                                  double resolution, CollisionWorkspace& ws, long long& states_checked,
                                                  char* valid) const {
+  check_motions(count, from, to, resolution, false, ws, states_checked, valid);
+}
+
+void CollisionWorld::check_motions(std::size_t count, const double* const* from, const double* const* to, double resolution,
+                                   bool ends_unknown, CollisionWorkspace& ws, long long& states_checked, char* valid) const {
   const int dof = robot_->dof();
   // Each motion's interior states i / n, i = 1 … n−1, in van der Corput order: i is visited at the
-  // level of its lowest set bit, so the first checks halve the motion, the next quarter it, and so on.
+  // level of its lowest set bit, so the first checks halve the motion, the next quarter it, and so
+  // on. An end not known to be valid comes first, as i = n: the end itself, not a + (b − a) · 1,
+  // which can round to another state.
   std::vector<long long>& order = ws.order;
   order.clear();
   ws.order_begin.clear();
@@ -729,6 +742,7 @@ void CollisionWorld::motions_valid_between_valid(std::size_t count, const double
     const auto n = static_cast<long long>(std::ceil((b - a).norm() / resolution));
     ws.order_begin.push_back(order.size());
     ws.steps.push_back(n);
+    if (ends_unknown) order.push_back(n);
     long long top = 1;
     while (top < n) top <<= 1;
     for (long long stride = top; stride >= 1; stride >>= 1) {
@@ -744,7 +758,12 @@ void CollisionWorld::motions_valid_between_valid(std::size_t count, const double
   // proven contact. The states they leave unsettled are checked one by one after them all: a
   // contact proven later in a motion spares those (far dearer) checks.
   const auto state_of = [&](std::size_t m, std::size_t level, double* row) {
-    const double t = static_cast<double>(order[ws.order_begin[m] + level]) / static_cast<double>(ws.steps[m]);
+    const long long i = order[ws.order_begin[m] + level];
+    if (i == ws.steps[m]) {
+      std::copy_n(to[m], dof, row);
+      return;
+    }
+    const double t = static_cast<double>(i) / static_cast<double>(ws.steps[m]);
     for (int d = 0; d < dof; ++d) row[d] = from[m][d] + (to[m][d] - from[m][d]) * t;
   };
   ws.unsettled.clear();

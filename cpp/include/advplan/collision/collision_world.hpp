@@ -133,6 +133,10 @@ class CollisionWorld {
   /// Q's column count and every row's numbers (errors name the row); within_limits[i] ← whether
   /// row i is within the joint limits.
   void check_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* within_limits) const;
+  /// The motions' verdicts (motions_valid_between_valid); with ends_unknown, each end `to` (within
+  /// the limits) is checked too, first, beside the motion's first states.
+  void check_motions(std::size_t count, const double* const* from, const double* const* to, double resolution,
+                     bool ends_unknown, CollisionWorkspace& ws, long long& states_checked, char* valid) const;
   /// What the batch culls settle of Q's rows: free (which first takes each row's limits check) and,
   /// unless null, colliding; rows named on bad input.
   void settle_rows(const Eigen::Ref<const Eigen::MatrixXd>& Q, bool* free, bool* colliding) const;
