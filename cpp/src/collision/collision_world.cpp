@@ -107,7 +107,7 @@ class CollisionWorkspace {
   Eigen::VectorXd scratch;                                        ///< an interpolated state
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
-  std::vector<long long> order;            ///< motions' interior states (i of n), each motion's in checking order
+  std::vector<long long> order;            ///< motions' states (i of n; n: the end), each motion's in checking order
   std::vector<std::size_t> order_begin;    ///< per motion: where its states start in `order` (one more: the end)
   std::vector<long long> steps;            ///< per motion: n, its states being i / n of the way
   std::vector<std::pair<std::size_t, std::size_t>> unsettled;  ///< (motion, its state number) the batch culls left
