@@ -104,7 +104,6 @@ class CollisionWorkspace {
   std::vector<Eigen::Vector3d> link_centres;                      ///< per LinkBall, in the model frame
   /// Per robot shape, what is placed for the current state: kCapsulePlaced, kObjectPosed (bits).
   std::vector<char> posed;
-  Eigen::VectorXd scratch;                                        ///< an interpolated state
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
   std::vector<long long> order;            ///< motions' states (i of n; n: the end), each motion's in checking order
@@ -607,7 +606,6 @@ CollisionWorkspacePtr CollisionWorld::make_workspace() const {
   ws->capsules.resize(impl_->robot_shapes.size());
   ws->link_centres.resize(impl_->link_balls.size());
   ws->posed.resize(impl_->robot_shapes.size());
-  ws->scratch.resize(robot_->dof());
   ws->batch.resize(static_cast<std::size_t>(batch_cull::kLanes) * robot_->dof());
   ws->cull_scratch.resize(batch_cull::scratch_size(impl_->cull.model));
   return ws;
