@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <regex>
+#include <sstream>
 
 #include "advplan/collision/collision_world.hpp"
 #include "test_support.hpp"
@@ -376,9 +378,11 @@ TEST(BoundingVolumes, PandaAgreesWithFcl) {
 
 // A robot with every kind of joint the batch culls' kinematics distinguish — about a tilted axis,
 // about a coordinate axis with a turned origin, sliding, continuous, one held outside the chain,
-// one fixed — and spheres, cylinders and a box, among obstacles: the culls agree with FCL alone.
-TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
+// one fixed — and spheres, cylinders and a box, among obstacles, its base `base` from the origin.
+namespace {
+std::unique_ptr<CollisionWorld> every_kind_of_joint(bool bounding_volumes, const Eigen::Vector3d& base) {
   const std::string urdf = R"(<robot name="kinds">
+    <link name="world"/>
     <link name="base"/>
     <link name="a"><collision><geometry><cylinder radius="0.05" length="0.4"/></geometry></collision>
                    <collision><origin xyz="0 0 0.25"/><geometry><sphere radius="0.06"/></geometry></collision></link>
@@ -389,6 +393,7 @@ TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
     <link name="e"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>
     <link name="f"><collision><origin xyz="0.05 0 0"/><geometry><sphere radius="0.03"/></geometry></collision></link>
     <link name="side"><collision><geometry><sphere radius="0.04"/></geometry></collision></link>
+    <joint name="mount" type="fixed"><parent link="world"/><child link="base"/><origin xyz="BASE"/></joint>
     <joint name="tilted" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.1"/>
       <axis xyz="0.6 0 0.8"/><limit lower="-2.5" upper="2.5" effort="1" velocity="1"/></joint>
     <joint name="turned" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3" rpy="0.3 -0.4 1.1"/>
@@ -403,23 +408,38 @@ TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
     <joint name="held" type="revolute"><parent link="a"/><child link="side"/><origin xyz="0.1 0 0.1"/>
       <axis xyz="0 0 1"/><limit lower="0.3" upper="0.9" effort="1" velocity="1"/></joint>
   </robot>)";
+  std::ostringstream xyz;
+  xyz.precision(17);
+  xyz << base.x() << ' ' << base.y() << ' ' << base.z();
   RobotLoadOptions options;
   options.tip_link = "f";
-  std::unique_ptr<CollisionWorld> worlds[2];
-  for (bool cull : {true, false}) {
-    CollisionSettings settings;
-    settings.bounding_volumes = cull;
-    auto& world = worlds[cull ? 0 : 1];
-    world = std::make_unique<CollisionWorld>(std::make_shared<RobotModel>(RobotModel::from_urdf_string(urdf, options)), settings);
-    Eigen::Isometry3d turned = at(0.35, 0.2, 0.45);
-    turned.rotate(Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, -1).normalized()));
-    world->add_obstacle("box", Shape::box(0.2, 0.1, 0.3), turned);
-    world->add_obstacle("ball", Shape::sphere(0.08), at(-0.3, 0.1, 0.5));
-    world->add_obstacle("post", Shape::cylinder(0.03, 0.6), at(0.1, -0.35, 0.3));
-  }
-  ASSERT_EQ(worlds[0]->robot().dof(), 5);
-  ASSERT_FALSE(worlds[0]->self_collision_link_pairs().empty());
-  expect_culling_agrees(*worlds[0], *worlds[1], 1500);
+  CollisionSettings settings;
+  settings.bounding_volumes = bounding_volumes;
+  auto world = std::make_unique<CollisionWorld>(
+      std::make_shared<RobotModel>(RobotModel::from_urdf_string(std::regex_replace(urdf, std::regex("BASE"), xyz.str()), options)),
+      settings);
+  Eigen::Isometry3d turned = at(base.x() + 0.35, base.y() + 0.2, base.z() + 0.45);
+  turned.rotate(Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, -1).normalized()));
+  world->add_obstacle("box", Shape::box(0.2, 0.1, 0.3), turned);
+  world->add_obstacle("ball", Shape::sphere(0.08), at(base.x() - 0.3, base.y() + 0.1, base.z() + 0.5));
+  world->add_obstacle("post", Shape::cylinder(0.03, 0.6), at(base.x() + 0.1, base.y() - 0.35, base.z() + 0.3));
+  return world;
+}
+}  // namespace
+
+TEST(BatchCulls, EveryKindOfJointAgreesWithFcl) {
+  const auto culled = every_kind_of_joint(true, Eigen::Vector3d::Zero());
+  ASSERT_EQ(culled->robot().dof(), 5);
+  ASSERT_FALSE(culled->self_collision_link_pairs().empty());
+  expect_culling_agrees(*culled, *every_kind_of_joint(false, Eigen::Vector3d::Zero()), 1500);
+}
+
+// Far from the origin the float lanes' coordinates round to tenths of a millimetre: the culls'
+// margins grow with the scene (batch_cull::float_margin), so they still agree with FCL (with the
+// margins of a scene at the origin they do not).
+TEST(BatchCulls, FarFromTheOriginAgreesWithFcl) {
+  const Eigen::Vector3d far(1500, -800, 300);
+  expect_culling_agrees(*every_kind_of_joint(true, far), *every_kind_of_joint(false, far), 1500);
 }
 
 // The batch culls earn their place: on the Panda's primitive description among boxes, random

@@ -108,7 +108,7 @@ def functions(shared_object: Path) -> list[tuple[int, int, str]]:
     for line in table.splitlines():
         parts = line.split(None, 7)
         if len(parts) == 8 and parts[3] == "FUNC" and parts[6] != "UND":
-            start, size = int(parts[1], 16), int(parts[2])
+            start, size = int(parts[1], 16), int(parts[2], 0)  # readelf writes sizes past 99,999 in hex
             spans.add((start, start + size, parts[7]))
     return sorted(spans)
 

@@ -1,5 +1,8 @@
 #include "collision/batch_cull.hpp"
 
+#include <algorithm>
+#include <limits>
+
 #include "simd/dispatch.hpp"
 
 namespace advplan::batch_cull {
@@ -15,14 +18,19 @@ const simd::Variant<Settle> kVariants[] = {{"generic", generic::settle, simd::ru
 }  // namespace
 
 std::size_t scratch_size(const Model& model) {
-  // A pose is 12 vectors, a point 3, a capsule two points and two doubles (two capsules per shape:
-  // bounding and inner); then each joint's position, sine and cosine, a mask and two flags per
-  // shape, and a vector's worth for the alignment.
-  const std::size_t poses = 12 * kLanes * static_cast<std::size_t>(model.num_links);
-  const std::size_t centres = 3 * kLanes * static_cast<std::size_t>(model.num_balls);
-  const std::size_t capsules = 2 * (6 * kLanes + kLanes + kLanes) * static_cast<std::size_t>(model.num_shapes);
-  const std::size_t joints = 3 * kLanes * static_cast<std::size_t>(model.dof);
-  return poses + centres + capsules + joints + 2 * static_cast<std::size_t>(model.num_shapes) + kLanes;
+  // In vectors (kLanes numbers each): a pose is 12, a point 3, a capsule two points and two
+  // scalars (two capsules per shape, bounding and inner, with a vector each to spare, which holds
+  // the shape's mask), each joint's position, sine and cosine; then two flags per shape, and a
+  // vector's worth for the alignment.
+  constexpr std::size_t kVectorDoubles = kLanes * sizeof(Real) / sizeof(double);
+  const std::size_t vectors = 12 * static_cast<std::size_t>(model.num_links) + 3 * static_cast<std::size_t>(model.num_balls) +
+                              2 * 8 * static_cast<std::size_t>(model.num_shapes) + 3 * static_cast<std::size_t>(model.dof);
+  return (vectors + 1) * kVectorDoubles + 2 * static_cast<std::size_t>(model.num_shapes);
+}
+
+double float_margin(double extent, int links, double at_least) {
+  constexpr double kRoundingsPerLink = 64;
+  return std::max(at_least, kRoundingsPerLink * std::max(links, 1) * std::numeric_limits<Real>::epsilon() * extent);
 }
 
 const char* const* available(int* count) { return simd::supported_names(kVariants, count); }

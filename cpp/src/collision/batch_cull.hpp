@@ -9,6 +9,12 @@
 // settles, faster, the states that are clearly free or clearly in collision. It is how VAMP gets
 // its rate: neighbouring states of one motion, checked side by side in SIMD lanes.
 //
+// The lanes hold floats, eight to an AVX2 vector: twice the states per instruction of doubles.
+// Their rounding (forward kinematics through every link included) is covered by the margins,
+// which CollisionWorld scales with the size of the scene (float_margin below): a state the culls
+// call free is free by more than the error, a contact they prove is deeper than it. The joints'
+// sines and cosines are computed in doubles, from the states as given.
+//
 // Compiled once per x86-64 level (v2: SSE4.2, v3: AVX2) and chosen at run time, as the neighbour
 // scan (planning/scan_kernels.hpp) is.
 
@@ -16,8 +22,15 @@
 
 namespace advplan::batch_cull {
 
-/// States per call: one AVX2 vector of doubles.
-constexpr int kLanes = 4;
+/// The lanes' numbers, and states per call: one AVX2 vector of them.
+using Real = float;
+constexpr int kLanes = 8;
+
+/// The culls' margin for a scene no coordinate of which (a robot's link or shape, an obstacle,
+/// anywhere in the joint limits) is farther than `extent` from the origin, through a chain of at
+/// most `links` links: 64 roundings of a coordinate per link (forward kinematics rounds each
+/// pose's numbers a few times per link; tenfold to spare), never below `at_least`.
+double float_margin(double extent, int links, double at_least);
 
 /// Joint kinds of Model::joint_kind.
 enum JointKind : int { kFixed = 0, kRevoluteAboutCoordinateAxis = 1, kRevolute = 2, kPrismatic = 3 };
@@ -33,38 +46,38 @@ struct Model {
   const int* joint_kind = nullptr;
   const int* active = nullptr;          ///< the joint's index in the state, or −1 (held)
   const double* held = nullptr;         ///< the position of a joint outside the chain
-  const double* origin = nullptr;       ///< 12 per link: the joint frame in the parent link
+  const Real* origin = nullptr;       ///< 12 per link: the joint frame in the parent link
   const int* origin_rotates = nullptr;  ///< 0: origin's rotation is the identity
   const int* axis_index = nullptr;      ///< kRevoluteAboutCoordinateAxis: 0, 1, 2 for x, y, z
-  const double* axis_sign = nullptr;    ///< kRevoluteAboutCoordinateAxis: ±1
-  const double* axis = nullptr;         ///< 3 per link: the unit axis in the joint frame
+  const Real* axis_sign = nullptr;    ///< kRevoluteAboutCoordinateAxis: ±1
+  const Real* axis = nullptr;         ///< 3 per link: the unit axis in the joint frame
   /// A ball per link with shapes, around all of them (centre in the link frame).
   int num_balls = 0;
   const int* ball_link = nullptr;
-  const double* ball_centre = nullptr;   ///< 3 per ball
-  const double* ball_radius = nullptr;
+  const Real* ball_centre = nullptr;   ///< 3 per ball
+  const Real* ball_radius = nullptr;
   const int* ball_shapes_begin = nullptr;  ///< num_balls + 1 offsets into ball_shapes
   const int* ball_shapes = nullptr;        ///< shape indices
   /// The robot's shapes' bounding capsules and inner capsules (radius 0: none), in their links'
   /// frames; a box also as itself (which self-collision culls test the other shape's capsule against).
   int num_shapes = 0;
   const int* shape_link = nullptr;
-  const double* shape_capsule = nullptr;  ///< 8 per shape
-  const double* shape_core = nullptr;     ///< 8 per shape
+  const Real* shape_capsule = nullptr;  ///< 8 per shape
+  const Real* shape_core = nullptr;     ///< 8 per shape
   const int* shape_is_box = nullptr;
-  const double* shape_box = nullptr;      ///< 15 per shape: the link in a box's frame (12), half its sides (3)
+  const Real* shape_box = nullptr;      ///< 15 per shape: the link in a box's frame (12), half its sides (3)
   /// Obstacles: a bounding capsule and an inner capsule in the world frame; a box also as itself
   /// (which proofs use instead of its inner capsule).
   int num_obstacles = 0;
   const int* obstacle_is_box = nullptr;
-  const double* obstacle_capsule = nullptr;  ///< 8 per obstacle
-  const double* obstacle_core = nullptr;     ///< 8 per obstacle
-  const double* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
+  const Real* obstacle_capsule = nullptr;  ///< 8 per obstacle
+  const Real* obstacle_core = nullptr;     ///< 8 per obstacle
+  const Real* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
   /// Self-collision: pairs of balls, every shape of one against every shape of the other.
   int num_pairs = 0;
   const int* pair_ball = nullptr;  ///< 2 per pair
-  double margin = 0.0;             ///< room a pair must have to be ruled out
-  double proof_margin = 0.0;       ///< depth a contact must have to be proven
+  Real margin = 0;                 ///< room a pair must have to be ruled out (float_margin)
+  Real proof_margin = 0;           ///< depth a contact must have to be proven
 };
 
 /// Room (doubles) a Settle call needs in `scratch`, for `model`.

@@ -20,18 +20,21 @@ namespace advplan::batch_cull::ADVPLAN_CULL_VARIANT {
 namespace {
 
 /// One number per state; comparisons give masks (all bits set: true).
-typedef double V __attribute__((vector_size(kLanes * sizeof(double))));
+typedef Real V __attribute__((vector_size(kLanes * sizeof(Real))));
 using Mask = decltype(V{} < V{});
+/// Half the states in doubles (their joints' sines and cosines), and in floats.
+typedef double Half __attribute__((vector_size(kLanes / 2 * sizeof(double))));
+typedef Real HalfV __attribute__((vector_size(kLanes / 2 * sizeof(Real))));
 
-V splat(double x) { return V{} + x; }
+V splat(Real x) { return V{} + x; }
 /// Bit l: lane l of m (whole-vector sign moves: reading lanes one by one cost a third of the time).
 unsigned bits(Mask m) {
 #if defined(__AVX__)
-  return static_cast<unsigned>(_mm256_movemask_pd(reinterpret_cast<__m256d>(m)));
+  return static_cast<unsigned>(_mm256_movemask_ps(reinterpret_cast<__m256>(m)));
 #elif defined(__SSE2__)
-  const __m128d low = reinterpret_cast<__m128d>(__builtin_shufflevector(m, m, 0, 1));
-  const __m128d high = reinterpret_cast<__m128d>(__builtin_shufflevector(m, m, 2, 3));
-  return static_cast<unsigned>(_mm_movemask_pd(low) | _mm_movemask_pd(high) << 2);
+  const __m128 low = reinterpret_cast<__m128>(__builtin_shufflevector(m, m, 0, 1, 2, 3));
+  const __m128 high = reinterpret_cast<__m128>(__builtin_shufflevector(m, m, 4, 5, 6, 7));
+  return static_cast<unsigned>(_mm_movemask_ps(low) | _mm_movemask_ps(high) << 4);
 #else
   unsigned out = 0;
   for (int l = 0; l < kLanes; ++l) out |= m[l] ? 1u << l : 0u;
@@ -55,10 +58,10 @@ struct Pose {
 
 V dot(const Point& a, const Point& b) { return a.x[0] * b.x[0] + a.x[1] * b.x[1] + a.x[2] * b.x[2]; }
 Point minus(const Point& a, const Point& b) { return {{a.x[0] - b.x[0], a.x[1] - b.x[1], a.x[2] - b.x[2]}}; }
-Point constant(const double* c) { return {{splat(c[0]), splat(c[1]), splat(c[2])}}; }
+Point constant(const Real* c) { return {{splat(c[0]), splat(c[1]), splat(c[2])}}; }
 
 /// T · c for a point c given in T's frame.
-[[gnu::always_inline]] inline Point transform(const Pose& T, const double* c) {
+[[gnu::always_inline]] inline Point transform(const Pose& T, const Real* c) {
   Point out;
   for (int i = 0; i < 3; ++i) out.x[i] = T.r[3 * i] * c[0] + T.r[3 * i + 1] * c[1] + T.r[3 * i + 2] * c[2] + T.p[i];
   return out;
@@ -66,17 +69,23 @@ Point constant(const double* c) { return {{splat(c[0]), splat(c[1]), splat(c[2])
 
 /// (sin x, cos x): x less the nearest multiple of π/2 (in two parts, so the reduction is exact
 /// to far below a double's precision for joint angles), then fdlibm's polynomials on [−π/4, π/4].
-/// Within a few ulps of libm, which is all a cull needs: it keeps a micron to spare.
-[[gnu::always_inline]] inline void sincos(V x, V& s, V& c) {
+/// Within a few ulps of libm, in doubles: far below the float lanes they are rounded into.
+[[gnu::always_inline]] inline void sincos(Half x, Half& s, Half& c) {
   const double shifter = 6755399441055744.0;  // 1.5 · 2^52: adding it rounds to an integer
-  const V n = (x * 0.63661977236758134308 + shifter) - shifter;
-  const V r = (x - n * 1.57079632673412561417e+00) - n * 6.07710050650619224932e-11;
-  const V z = r * r;
-  const V sin_r = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
-  const V cos_r = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
-  const V quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shifter) - shifter);  // n mod 4: 0, 1, 2, 3
+  const Half n = (x * 0.63661977236758134308 + shifter) - shifter;
+  const Half r = (x - n * 1.57079632673412561417e+00) - n * 6.07710050650619224932e-11;
+  const Half z = r * r;
+  const Half sin_r = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+  const Half cos_r = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  const Half quadrant = n - 4.0 * ((n * 0.25 - 0.375 + shifter) - shifter);  // n mod 4: 0, 1, 2, 3
   s = quadrant == 0.0 ? sin_r : quadrant == 1.0 ? cos_r : quadrant == 2.0 ? -sin_r : -cos_r;
   c = quadrant == 0.0 ? cos_r : quadrant == 1.0 ? -sin_r : quadrant == 2.0 ? -cos_r : sin_r;
+}
+
+/// Two halves' numbers in one vector of floats, lanes 0 … kLanes/2 − 1 from `low`.
+V join(Half low, Half high) {
+  const HalfV a = __builtin_convertvector(low, HalfV), b = __builtin_convertvector(high, HalfV);
+  return __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7);
 }
 
 /// Every link's pose, as RobotModel::forward_kinematics_unchecked computes it (up to rounding).
@@ -88,7 +97,7 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
   for (int link = 1; link < m.num_links; ++link) {
     const Pose& P = poses[m.parent[link]];
     Pose& T = poses[link];
-    const double* o = m.origin + 12 * link;
+    const Real* o = m.origin + 12 * link;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         T.r[3 * i + j] = m.origin_rotates[link] ? P.r[3 * i] * o[j] + P.r[3 * i + 1] * o[3 + j] + P.r[3 * i + 2] * o[6 + j]
@@ -99,7 +108,7 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     const int kind = m.joint_kind[link];
     if (kind == kFixed) continue;
     const int index = m.active[link];  // into the state, or −1
-    const double* u = m.axis + 3 * link;
+    const Real* u = m.axis + 3 * link;
     if (kind == kPrismatic) {
       const V q = index >= 0 ? q_of[index] : splat(m.held[link]);
       for (int i = 0; i < 3; ++i) T.p[i] += q * (T.r[3 * i] * u[0] + T.r[3 * i + 1] * u[1] + T.r[3 * i + 2] * u[2]);
@@ -110,7 +119,10 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
       s = sin_q[index];
       c = cos_q[index];
     } else {
-      sincos(splat(m.held[link]), s, c);
+      Half held_sin, held_cos;
+      sincos(Half{} + m.held[link], held_sin, held_cos);
+      s = join(held_sin, held_sin);
+      c = join(held_cos, held_cos);
     }
     if (kind == kRevoluteAboutCoordinateAxis) {
       // Rotate the two other columns in place.
@@ -124,7 +136,7 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     } else {  // R ← R · (c I + s [u]× + (1 − c) u uᵀ)
       const V k = 1.0 - c;
       V rot[9];
-      const double cross[9] = {0, -u[2], u[1], u[2], 0, -u[0], -u[1], u[0], 0};
+      const Real cross[9] = {0, -u[2], u[1], u[2], 0, -u[0], -u[1], u[0], 0};
       for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) rot[3 * i + j] = (i == j ? c : splat(0.0)) + s * cross[3 * i + j] + k * (u[i] * u[j]);
       }
@@ -172,7 +184,11 @@ struct Closest {
     const V g = p0.x[i] + s * d1.x[i] - (q0.x[i] + t * d2.x[i]);
     sum += g * g;
   }
-  return {sum, denominator > 1e-12 * a * e};
+  // Well posed: sin² of the angle between them above kParallel. The denominator's rounding, a few
+  // float epsilons of a · e, then moves s by so little that the distance moves by far less than
+  // the margin (it is stationary in s at the minimum, so its error is the square of s's).
+  constexpr Real kParallel = 1e-4f;
+  return {sum, denominator > kParallel * a * e};
 }
 
 /// Segments p0 → p1 and q0 → q1 (neither of length 0) are more than `reach` apart. Nearly parallel
@@ -185,7 +201,7 @@ struct Closest {
 
 struct Capsule {
   Point a, b;
-  double radius, half_length;
+  Real radius, half_length;
 };
 
 /// Lanes in which a pair is apart, and lanes in which it is proven in contact.
@@ -193,12 +209,12 @@ struct Verdict {
   Mask apart, touching;
 };
 
-Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3), c[6], c[7]}; }
+Capsule constant_capsule(const Real* c) { return {constant(c), constant(c + 3), c[6], c[7]}; }
 
 /// Two capsules are apart with `margin` to spare (bounding_volumes.hpp's capsules_apart).
-[[gnu::always_inline]] inline Mask capsules_apart(const Capsule& x, const Capsule& y, double margin) {
-  const double reach = x.radius + y.radius + margin;
-  const double spheres = reach + x.half_length + y.half_length;
+[[gnu::always_inline]] inline Mask capsules_apart(const Capsule& x, const Capsule& y, Real margin) {
+  const Real reach = x.radius + y.radius + margin;
+  const Real spheres = reach + x.half_length + y.half_length;
   V centres = splat(0.0);
   for (int i = 0; i < 3; ++i) {
     const V g = (x.a.x[i] + x.b.x[i]) - (y.a.x[i] + y.b.x[i]);
@@ -219,7 +235,7 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 }
 
 /// Squared distance from a point in a box's frame to the box.
-[[gnu::always_inline]] inline V outside_box_squared(const Point& local, const double* box) {
+[[gnu::always_inline]] inline V outside_box_squared(const Point& local, const Real* box) {
   V sum = splat(0.0);
   for (int i = 0; i < 3; ++i) {
     const V outside = max(abs(local.x[i]) - box[12 + i], splat(0.0));
@@ -229,17 +245,17 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 }
 
 /// A ball and a box are apart with `margin` to spare (ball_box_apart).
-[[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, double radius, const double* box, double margin) {
+[[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, Real radius, const Real* box, Real margin) {
   Point local;
   for (int i = 0; i < 3; ++i) {
     local.x[i] = box[3 * i] * centre.x[0] + box[3 * i + 1] * centre.x[1] + box[3 * i + 2] * centre.x[2] + box[9 + i];
   }
-  const double reach = radius + margin;
+  const Real reach = radius + margin;
   return outside_box_squared(local, box) > reach * reach;
 }
 
 /// The capsule's segment in the box's frame: its midpoint c and half of it, e.
-[[gnu::always_inline]] inline void in_box_frame(const Capsule& x, const double* box, Point& c, Point& e) {
+[[gnu::always_inline]] inline void in_box_frame(const Capsule& x, const Real* box, Point& c, Point& e) {
   for (int i = 0; i < 3; ++i) {
     const V a = box[3 * i] * x.a.x[0] + box[3 * i + 1] * x.a.x[1] + box[3 * i + 2] * x.a.x[2] + box[9 + i];
     const V b = box[3 * i] * x.b.x[0] + box[3 * i + 1] * x.b.x[1] + box[3 * i + 2] * x.b.x[2] + box[9 + i];
@@ -252,9 +268,9 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 /// its sides `half`) are apart with `margin` to spare by a separating axis: one of the box's, or
 /// the segment's direction crossed with one of them (bounding_volumes.hpp's capsule_box_apart,
 /// after its ball test).
-[[gnu::always_inline]] inline Mask separated_from_box(const Point& c, const Point& e, const double* half, double radius,
-                                                      double margin) {
-  const double reach = radius + margin;
+[[gnu::always_inline]] inline Mask separated_from_box(const Point& c, const Point& e, const Real* half, Real radius,
+                                                      Real margin) {
+  const Real reach = radius + margin;
   Mask apart = splat(0.0) != 0.0;
   for (int i = 0; i < 3; ++i) apart |= abs(c.x[i]) - abs(e.x[i]) - half[i] > reach;
   for (int i = 0; i < 3; ++i) {
@@ -266,7 +282,7 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 }
 
 /// The same for an obstacle box (15 numbers: the world in its frame, half its sides).
-[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const double* box, double margin) {
+[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const Real* box, Real margin) {
   Point c, e;
   in_box_frame(x, box, c, e);
   return separated_from_box(c, e, box + 12, x.radius, margin);
@@ -275,17 +291,17 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 /// Lanes in which a capsule inside a robot shape reaches `depth` into the box: a ball of it, at
 /// an end or the middle, overlaps the box by that much, or its segment meets the box shrunk by it
 /// on every side (no separating axis among the six of a segment and a box: exact for these two).
-[[gnu::always_inline]] inline Mask capsule_in_box(const Capsule& x, const double* box, double depth) {
+[[gnu::always_inline]] inline Mask capsule_in_box(const Capsule& x, const Real* box, Real depth) {
   Point c, e;
   in_box_frame(x, box, c, e);
   Mask inside = splat(0.0) != 0.0;
-  const double within = x.radius - depth;
+  const Real within = x.radius - depth;
   if (within > 0.0) {
     inside = outside_box_squared(c, box) < within * within;
     if (x.half_length > 0.0) {
       Point end;
       for (int side = -1; side <= 1; side += 2) {
-        for (int i = 0; i < 3; ++i) end.x[i] = c.x[i] + side * e.x[i];
+        for (int i = 0; i < 3; ++i) end.x[i] = c.x[i] + static_cast<Real>(side) * e.x[i];
         inside |= outside_box_squared(end, box) < within * within;
       }
     }
@@ -304,8 +320,8 @@ Capsule constant_capsule(const double* c) { return {constant(c), constant(c + 3)
 
 /// Lanes in which two capsules inside two shapes overlap by `depth`: a point of each segment is
 /// nearer the other than their radii less depth (any two points bound the distance from above).
-[[gnu::always_inline]] inline Mask capsules_overlap(const Capsule& x, const Capsule& y, double depth) {
-  const double reach = x.radius + y.radius - depth;
+[[gnu::always_inline]] inline Mask capsules_overlap(const Capsule& x, const Capsule& y, Real depth) {
+  const Real reach = x.radius + y.radius - depth;
   if (reach <= 0.0) return splat(0.0) != 0.0;
   V distance2;
   if (x.half_length == 0.0) {
@@ -329,7 +345,7 @@ struct Batch {
   double* core_placed;  ///< per shape: 1 once its inner capsule is
   Mask* near;           ///< per shape: lanes in which it is not apart from the other link's ball
 
-  static Capsule place(const Pose& T, const double* c) { return {transform(T, c), transform(T, c + 3), c[6], c[7]}; }
+  static Capsule place(const Pose& T, const Real* c) { return {transform(T, c), transform(T, c + 3), c[6], c[7]}; }
 
   const Capsule& capsule(int shape) {
     if (!placed[shape]) {
@@ -353,7 +369,7 @@ struct Batch {
     const Capsule obstacle = constant_capsule(m.obstacle_capsule + 8 * o);
     const Capsule obstacle_core = constant_capsule(m.obstacle_core + 8 * o);
     const bool is_box = m.obstacle_is_box[o];
-    const double* box = m.obstacle_box + 15 * o;
+    const Real* box = m.obstacle_box + 15 * o;
     Mask apart = splat(0.0) == 0.0, touching = splat(0.0) != 0.0;
     for (int i = m.ball_shapes_begin[k]; i < m.ball_shapes_begin[k + 1]; ++i) {
       const int shape = m.ball_shapes[i];
@@ -385,10 +401,10 @@ struct Batch {
   /// Lanes in which ball k is apart from obstacle o, by its ball when it holds several shapes.
   Mask ball_apart_from_obstacle(int k, int o) {
     const Point& centre = centres[k];
-    const double radius = m.ball_radius[k];
+    const Real radius = m.ball_radius[k];
     if (m.obstacle_is_box[o]) return ball_box_apart(centre, radius, m.obstacle_box + 15 * o, m.margin);
-    const double* c = m.obstacle_capsule + 8 * o;
-    const double reach = radius + c[6] + m.margin;
+    const Real* c = m.obstacle_capsule + 8 * o;
+    const Real reach = radius + c[6] + m.margin;
     return point_segment_distance_squared(centre, constant(c), constant(c + 3)) > reach * reach;
   }
 
@@ -398,7 +414,7 @@ struct Batch {
   Mask apart_from_robot_box(int x_shape, int box_shape) {
     const Capsule& x = capsule(x_shape);
     const Pose& T = poses[m.shape_link[box_shape]];
-    const double* box = m.shape_box + 15 * box_shape;
+    const Real* box = m.shape_box + 15 * box_shape;
     Point ends[2];
     for (int n = 0; n < 2; ++n) {
       const Point& p = n == 0 ? x.a : x.b;
@@ -412,7 +428,7 @@ struct Batch {
       c.x[i] = (ends[0].x[i] + ends[1].x[i]) * 0.5;
       e.x[i] = (ends[1].x[i] - ends[0].x[i]) * 0.5;
     }
-    const double reach = x.radius + x.half_length + m.margin;
+    const Real reach = x.radius + x.half_length + m.margin;
     return (outside_box_squared(c, box) > reach * reach) | separated_from_box(c, e, box + 12, x.radius, m.margin);
   }
 
@@ -429,14 +445,14 @@ struct Batch {
     Mask apart = splat(0.0) != 0.0;
     if ((a1 - a0) * (b1 - b0) > 1) {  // a single pair of shapes: their own test is tighter
       const Point g = minus(centres[a], centres[b]);
-      const double reach = m.ball_radius[a] + m.ball_radius[b] + m.margin;
+      const Real reach = m.ball_radius[a] + m.ball_radius[b] + m.margin;
       apart = dot(g, g) > reach * reach;
       pending &= ~apart;
       if (!any(pending)) return everywhere;
     }
     const auto near_ball = [&](int shape, int ball) -> Mask {
       const Capsule& x = capsule(shape);
-      const double reach = x.radius + m.ball_radius[ball] + m.margin;
+      const Real reach = x.radius + m.ball_radius[ball] + m.margin;
       return point_segment_distance_squared(centres[ball], x.a, x.b) <= reach * reach;
     };
     for (int i = a0; i < a1; ++i) near[m.ball_shapes[i]] = b1 - b0 > 1 ? near_ball(m.ball_shapes[i], b) : everywhere;
@@ -486,17 +502,24 @@ static_assert(sizeof(Pose) == 12 * sizeof(V) && sizeof(Point) == 3 * sizeof(V) &
   for (int i = 0; i < 2 * m.num_shapes; ++i) placed[i] = 0;
   Batch batch{m, poses, centres, capsules, cores, placed, core_placed, near};
 
-  static_assert(kLanes == 4, "the states' transposition below is written for four");
+  static_assert(kLanes == 8, "the states' transposition below is written for eight");
   // The sines' reduction is exact far beyond any joint's range, but not for any double: a lane
   // with a position beyond kMaxPosition (a URDF with absurd limits) is left to the one-state check.
-  constexpr double kMaxPosition = 1e5;
+  constexpr Real kMaxPosition = 1e5;
   Mask usable = splat(0.0) == 0.0;
   for (int j = 0; j < m.dof; ++j) {
     // Built in registers: lanes written one by one into memory and read back as a vector stall
-    // the load behind the stores.
-    q[j] = V{states[j], states[m.dof + j], states[2 * m.dof + j], states[3 * m.dof + j]};
+    // the load behind the stores. Sines and cosines from the doubles, then rounded.
+    const double* s = states + j;
+    const int d = m.dof;
+    const Half low{s[0], s[d], s[2 * d], s[3 * d]}, high{s[4 * d], s[5 * d], s[6 * d], s[7 * d]};
+    Half sin_low, cos_low, sin_high, cos_high;
+    sincos(low, sin_low, cos_low);
+    sincos(high, sin_high, cos_high);
+    q[j] = join(low, high);
+    sin_q[j] = join(sin_low, sin_high);
+    cos_q[j] = join(cos_low, cos_high);
     usable &= abs(q[j]) < kMaxPosition;
-    sincos(q[j], sin_q[j], cos_q[j]);
   }
   forward_kinematics(m, q, sin_q, cos_q, poses);
   for (int k = 0; k < m.num_balls; ++k) centres[k] = transform(poses[m.ball_link[k]], m.ball_centre + 3 * k);

@@ -178,25 +178,41 @@ struct CollisionWorld::Impl {
   struct CullArrays {
     std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
         shape_link, shape_is_box, obstacle_is_box, pair_ball;
-    std::vector<double> held, origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core,
-        shape_box, obstacle_capsule, obstacle_core, obstacle_box;
+    std::vector<double> held;
+    std::vector<batch_cull::Real> origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core, shape_box,
+        obstacle_capsule, obstacle_core, obstacle_box;
+    /// How far from the origin the robot anywhere in its limits, and the obstacles, reach: the
+    /// float lanes' rounding grows with it (batch_cull::float_margin).
+    double robot_extent = 0, obstacle_extent = 0;
     batch_cull::Model model;
   } cull;
   batch_cull::Settle settle_kernel = batch_cull::fastest();
 
-  static void append_pose(std::vector<double>& out, const Eigen::Isometry3d& T) {
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) out.push_back(T.linear()(i, j));
-    }
-    for (int i = 0; i < 3; ++i) out.push_back(T.translation()[i]);
+  using Reals = std::vector<batch_cull::Real>;
+  static void append(Reals& out, std::initializer_list<double> numbers) {
+    for (double x : numbers) out.push_back(static_cast<batch_cull::Real>(x));
   }
-  static void append_capsule(std::vector<double>& out, const detail::Capsule& c) {
-    out.insert(out.end(), {c.a.x(), c.a.y(), c.a.z(), c.b.x(), c.b.y(), c.b.z(), c.radius, c.half_length});
+  static void append_pose(Reals& out, const Eigen::Isometry3d& T) {
+    for (int i = 0; i < 3; ++i) append(out, {T.linear()(i, 0), T.linear()(i, 1), T.linear()(i, 2)});
+    append(out, {T.translation().x(), T.translation().y(), T.translation().z()});
+  }
+  static void append_capsule(Reals& out, const detail::Capsule& c) {
+    append(out, {c.a.x(), c.a.y(), c.a.z(), c.b.x(), c.b.y(), c.b.z(), c.radius, c.half_length});
+  }
+  static double capsule_extent(const detail::Capsule& c) { return std::max(c.a.norm(), c.b.norm()) + c.radius; }
+
+  /// The culls' margins for the current robot and obstacles.
+  void set_cull_margins() {
+    auto& m = cull.model;
+    const double margin = batch_cull::float_margin(std::max(cull.robot_extent, cull.obstacle_extent), m.num_links, detail::kCullMargin);
+    m.margin = static_cast<batch_cull::Real>(margin);
+    m.proof_margin = static_cast<batch_cull::Real>(detail::kProofMargin + margin);
   }
 
   /// cull's robot part, from the model, robot_shapes, link_balls and self_link_pairs (once).
   void list_robot_for_culls(const RobotModel& robot, const CollisionSettings& settings) {
     auto& c = cull;
+    std::vector<double> link_extent(static_cast<std::size_t>(robot.num_links()), 0.0);
     for (int link = 0; link < robot.num_links(); ++link) {
       if (link == 0) {  // the root: at the identity, never read
         c.parent.push_back(-1);
@@ -207,7 +223,7 @@ struct CollisionWorld::Impl {
         c.origin_rotates.push_back(0);
         c.axis_index.push_back(-1);
         c.axis_sign.push_back(1);
-        c.axis.insert(c.axis.end(), {0, 0, 1});
+        append(c.axis, {0, 0, 1});
         continue;
       }
       const Joint& joint = robot.joints()[robot.links()[link].parent_joint];
@@ -225,13 +241,18 @@ struct CollisionWorld::Impl {
       append_pose(c.origin, joint.T_parent_joint);
       c.origin_rotates.push_back(joint.origin_rotates ? 1 : 0);
       c.axis_index.push_back(joint.axis_index);
-      c.axis_sign.push_back(joint.axis_sign);
-      c.axis.insert(c.axis.end(), {joint.axis.x(), joint.axis.y(), joint.axis.z()});
+      c.axis_sign.push_back(static_cast<batch_cull::Real>(joint.axis_sign));
+      append(c.axis, {joint.axis.x(), joint.axis.y(), joint.axis.z()});
+      // Each link is at most its joint's offset (and slide) farther out than its parent.
+      const double slide = joint.type == JointType::Prismatic ? std::max(std::abs(joint.lower), std::abs(joint.upper)) : 0.0;
+      link_extent[static_cast<std::size_t>(link)] =
+          link_extent[static_cast<std::size_t>(joint.parent_link)] + joint.T_parent_joint.translation().norm() + slide;
     }
     for (const auto& ball : link_balls) {
       c.ball_link.push_back(ball.link);
-      c.ball_centre.insert(c.ball_centre.end(), {ball.centre.x(), ball.centre.y(), ball.centre.z()});
-      c.ball_radius.push_back(ball.radius);
+      append(c.ball_centre, {ball.centre.x(), ball.centre.y(), ball.centre.z()});
+      append(c.ball_radius, {ball.radius});
+      c.robot_extent = std::max(c.robot_extent, link_extent[static_cast<std::size_t>(ball.link)] + ball.centre.norm() + ball.radius);
       c.ball_shapes_begin.push_back(static_cast<int>(c.ball_shapes.size()));
       c.ball_shapes.insert(c.ball_shapes.end(), ball.shapes.begin(), ball.shapes.end());
     }
@@ -242,7 +263,8 @@ struct CollisionWorld::Impl {
       append_capsule(c.shape_core, shape.core_in_link);
       c.shape_is_box.push_back(shape.is_box ? 1 : 0);
       append_pose(c.shape_box, shape.box_in_link.T_box_world);
-      c.shape_box.insert(c.shape_box.end(), {shape.box_in_link.half.x(), shape.box_in_link.half.y(), shape.box_in_link.half.z()});
+      append(c.shape_box, {shape.box_in_link.half.x(), shape.box_in_link.half.y(), shape.box_in_link.half.z()});
+      c.robot_extent = std::max(c.robot_extent, link_extent[static_cast<std::size_t>(shape.link)] + capsule_extent(shape.capsule_in_link));
     }
     for (const auto& pair : self_link_pairs) {
       // Pairs are left out by links (adjacent, rigidly attached, disabled), so a pair of links has
@@ -279,8 +301,7 @@ struct CollisionWorld::Impl {
     // Self-collision off: no pairs to rule out.
     m.num_pairs = settings.self_collision ? static_cast<int>(self_link_pairs.size()) : 0;
     m.pair_ball = c.pair_ball.data();
-    m.margin = detail::kCullMargin;
-    m.proof_margin = detail::kProofMargin;
+    set_cull_margins();
   }
 
   /// cull's obstacle part, after every change of the obstacles.
@@ -290,18 +311,21 @@ struct CollisionWorld::Impl {
     c.obstacle_capsule.clear();
     c.obstacle_core.clear();
     c.obstacle_box.clear();
+    c.obstacle_extent = 0;
     for (const Obstacle* obstacle : obstacle_list) {
+      c.obstacle_extent = std::max(c.obstacle_extent, capsule_extent(obstacle->capsule));
       c.obstacle_is_box.push_back(obstacle->shape.type == ShapeType::Box ? 1 : 0);
       append_capsule(c.obstacle_capsule, obstacle->capsule);
       append_capsule(c.obstacle_core, obstacle->core);
       append_pose(c.obstacle_box, obstacle->box.T_box_world);
-      c.obstacle_box.insert(c.obstacle_box.end(), {obstacle->box.half.x(), obstacle->box.half.y(), obstacle->box.half.z()});
+      append(c.obstacle_box, {obstacle->box.half.x(), obstacle->box.half.y(), obstacle->box.half.z()});
     }
     c.model.num_obstacles = static_cast<int>(obstacle_list.size());
     c.model.obstacle_is_box = c.obstacle_is_box.data();
     c.model.obstacle_capsule = c.obstacle_capsule.data();
     c.model.obstacle_core = c.obstacle_core.data();
     c.model.obstacle_box = c.obstacle_box.data();
+    set_cull_margins();
   }
 
   /// What the batch culls settle of the states in ws.batch (nothing without bounding volumes).
