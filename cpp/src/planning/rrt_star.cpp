@@ -43,8 +43,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Candidate parents whose motions choose_parent checks together, once the cheapest has failed.
-constexpr std::size_t kParentsChecked = 4;
+/// Candidate parents whose motions choose_parent checks together, once the cheapest has failed: as
+/// many as the batch culls have lanes, whose first call then holds each one's first state.
+constexpr std::size_t kParentsChecked = 8;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
