@@ -1,10 +1,13 @@
 #include "advplan/planning/rrt_star.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <memory>
 #include <numbers>
@@ -165,6 +168,9 @@ class Solver {
   bool extend();
   /// The cheapest neighbour whose motion to q_new_ is valid becomes its parent; returns the new node.
   int choose_parent();
+  /// The slot of the lowest candidate_cost_ (ties: the first), as std::min_element finds it for
+  /// costs that are not NaN, in a quarter of the dependent steps.
+  int cheapest_slot() const;
   /// choose_parent's pick for bounded prefixes (prefix_bound_ > 0): the same parent, scoring only the
   /// neighbours whose bound could still beat the cheapest scored one. Returns its slot.
   int cheapest_valid_slot_bounded();
@@ -272,6 +278,10 @@ class Solver {
   std::vector<std::size_t> neighbours_;
   std::vector<double> candidate_cost_, rewire_cost_, lower_, scores_;
   std::vector<double> edge_cost_;  ///< per neighbour slot: the edge neighbour → q_new_ (additive costs)
+  /// Per neighbour slot (at least; these two only grow): its cost before the new node (additive costs) …
+  std::vector<double> neighbour_cost_;
+  /// … and (8 zeros past the last slot) 1 if it is cheaper through the new node.
+  std::vector<unsigned char> cheaper_;
   /// Per neighbour slot, ‖q_new_ − neighbour‖ (√ of Σᵢ in index order, as JointPathLength sums it),
   /// when a joint-distance cost or the prefix bounds need it: the edge lengths of choose-parent and
   /// rewiring alike.
@@ -581,7 +591,9 @@ int Solver::choose_parent() {
         edge_cost_.resize(k);
         for (std::size_t i = 0; i < k; ++i) edge_cost_[i] = edge(static_cast<int>(neighbours_[i]), q_new_.data(), feature_new_.data());
       }
-      for (std::size_t i = 0; i < k; ++i) candidate_cost_[i] = tree_.cost[neighbours_[i]] + edge_cost_[i];
+      if (neighbour_cost_.size() < k) neighbour_cost_.resize(k);  // only grown, as cheaper_
+      for (std::size_t i = 0; i < k; ++i) neighbour_cost_[i] = tree_.cost[neighbours_[i]];
+      for (std::size_t i = 0; i < k; ++i) candidate_cost_[i] = neighbour_cost_[i] + edge_cost_[i];
     } else {
       batch_.clear();
       for (std::size_t n : neighbours_) push_prefix(static_cast<int>(n), q_new_.data(), feature_new_.data());
@@ -597,7 +609,7 @@ int Solver::choose_parent() {
       motion_known_[slot] = valid ? 1 : 2;
       return valid;
     };
-    const int first = static_cast<int>(std::min_element(candidate_cost_.begin(), candidate_cost_.end()) - candidate_cost_.begin());
+    const int first = cheapest_slot();
     if (try_slot(first)) {
       parent_slot = first;
     } else {
@@ -641,6 +653,22 @@ int Solver::choose_parent() {
   result_.stats.nodes = tree_.size();
   note_if_goal(node);
   return node;
+}
+
+int Solver::cheapest_slot() const {
+  // Four running minima side by side (a minimum waits for the one before it: one chain would take
+  // the latency of every comparison in turn), then the first slot holding the least.
+  const std::size_t k = candidate_cost_.size();
+  const double* c = candidate_cost_.data();
+  double m[4] = {INFINITY, INFINITY, INFINITY, INFINITY};
+  std::size_t i = 0;
+  for (; i + 4 <= k; i += 4) {
+    for (int j = 0; j < 4; ++j) m[j] = c[i + j] < m[j] ? c[i + j] : m[j];
+  }
+  for (; i < k; ++i) m[0] = c[i] < m[0] ? c[i] : m[0];
+  const double least = std::min(std::min(m[0], m[1]), std::min(m[2], m[3]));
+  const auto found = std::find(c, c + k, least);
+  return found == c + k ? 0 : static_cast<int>(found - c);
 }
 
 int Solver::cheapest_valid_slot_bounded() {
@@ -760,24 +788,38 @@ void Solver::rewire_additive(int node) {
   // now are all that can be rewired: their motions are checked together first. Then one pass in
   // slot order, each comparison reading the neighbour's cost as the rewires before left it.
   const double through = tree_.cost[node];
-  rewire_cost_.resize(neighbours_.size());  // per slot: the neighbour's cost through the new node
+  const std::size_t k = neighbours_.size();
+  rewire_cost_.resize(k);  // per slot: the neighbour's cost through the new node
   slots_.clear();
   checking_.clear();
-  for (std::size_t slot = 0; slot < neighbours_.size(); ++slot) {
-    const int n = static_cast<int>(neighbours_[slot]);
-    double cost;
-    if (symmetric_) {
-      cost = through + edge_cost_[slot];
-      // Ancestors are rare among the neighbours, and are found only once their cost would qualify.
-      if (!(cost < tree_.cost[n] - 1e-12) || ancestor_stamp_[n] == stats.iterations) continue;
-    } else {
-      if (ancestor_stamp_[n] == stats.iterations) continue;
-      cost = through + edge(node, tree_.state(n), tree_.feature(n));
-      if (!(cost < tree_.cost[n] - 1e-12)) continue;
-    }
+  const auto qualify = [&](std::size_t slot, double cost) {
     rewire_cost_[slot] = cost;
     slots_.push_back(static_cast<int>(slot));
     if (motion_known_[slot] == 0) checking_.push_back(static_cast<int>(slot));
+  };
+  if (symmetric_) {
+    // Thousands of neighbours under a shrinking radius, a few of them cheaper through the new node:
+    // first a pass without a branch over the costs choose_parent read (the compiler vectorises it),
+    // then those few, found eight slots at a time. Ancestors are rare among the neighbours, and are
+    // looked for only once their cost would qualify.
+    if (cheaper_.size() < k + 8) cheaper_.resize(k + 8);  // only grown: resizing zero-fills what it grows by
+    std::fill_n(cheaper_.begin() + static_cast<std::ptrdiff_t>(k), 8, 0);
+    for (std::size_t slot = 0; slot < k; ++slot) cheaper_[slot] = through + edge_cost_[slot] < neighbour_cost_[slot] - 1e-12;
+    for (std::size_t base = 0; base < k; base += 8) {
+      std::uint64_t eight;
+      std::memcpy(&eight, cheaper_.data() + base, sizeof eight);
+      for (; eight != 0; eight &= eight - 1) {  // each byte is 0 or 1: one set bit per cheaper slot
+        const std::size_t slot = base + static_cast<std::size_t>(std::countr_zero(eight)) / 8;
+        if (ancestor_stamp_[neighbours_[slot]] != stats.iterations) qualify(slot, through + edge_cost_[slot]);
+      }
+    }
+  } else {
+    for (std::size_t slot = 0; slot < k; ++slot) {
+      const int n = static_cast<int>(neighbours_[slot]);
+      if (ancestor_stamp_[n] == stats.iterations) continue;
+      const double cost = through + edge(node, tree_.state(n), tree_.feature(n));
+      if (cost < tree_.cost[n] - 1e-12) qualify(slot, cost);
+    }
   }
   check_motions(checking_, true);
   for (const int slot : slots_) {
