@@ -94,6 +94,44 @@ Eigen::Map<const Eigen::VectorXd> lane_state(const std::vector<double>& batch, i
   return Eigen::Map<const Eigen::VectorXd>(batch.data() + l * dof, dof);
 }
 
+/// Where a motion's check stands: its states are i / n of the way, the end (i = n) first when it
+/// is not known valid, then i = 1 … n−1 in van der Corput order — i at the level of its lowest set
+/// bit, so the first checks halve the motion, the next quarter it, and so on.
+struct MotionCursor {
+  long long n = 0;
+  long long i = 0;       ///< the next interior state
+  long long stride = 0;  ///< i's level: i is an odd multiple of it; 0: no interior state left
+  bool end_first = false;
+
+  MotionCursor(long long steps, bool end_unknown) : n(steps), end_first(end_unknown) {
+    stride = 1;
+    while (stride < n) stride <<= 1;
+    i = stride;
+    descend();
+  }
+  bool done() const { return !end_first && stride == 0; }
+  /// The state to check now; moves on to the next.
+  long long take() {
+    if (end_first) {
+      end_first = false;
+      return n;
+    }
+    const long long state = i;
+    i += 2 * stride;
+    descend();
+    return state;
+  }
+
+ private:
+  /// Past the level's last state: the first of the next level down.
+  void descend() {
+    while (stride > 0 && i >= n) {
+      stride >>= 1;
+      i = stride;
+    }
+  }
+};
+
 }  // namespace
 
 class CollisionWorkspace {
@@ -106,10 +144,8 @@ class CollisionWorkspace {
   std::vector<char> posed;
   std::vector<double> batch;                                      ///< batch_cull::kLanes states, row by row
   std::vector<double> cull_scratch;                               ///< the batch culls' room
-  std::vector<long long> order;            ///< motions' states (i of n; n: the end), each motion's in checking order
-  std::vector<std::size_t> order_begin;    ///< per motion: where its states start in `order` (one more: the end)
-  std::vector<long long> steps;            ///< per motion: n, its states being i / n of the way
-  std::vector<std::pair<std::size_t, std::size_t>> unsettled;  ///< (motion, its state number) the batch culls left
+  std::vector<MotionCursor> cursors;                          ///< per motion: the next of its states to check
+  std::vector<std::pair<std::size_t, long long>> unsettled;  ///< (motion, its state i) the batch culls left
   std::vector<std::size_t> live;                               ///< motions with states still to check
   /// The batch culls' recent record: lanes filled and settled in the current window of calls, and
   /// how many states still to check one by one after a window in which they settled too few (the
@@ -751,66 +787,51 @@ void CollisionWorld::motions_valid_between_valid(std::size_t count, const double
 void CollisionWorld::check_motions(std::size_t count, const double* const* from, const double* const* to, double resolution,
                                    bool ends_unknown, CollisionWorkspace& ws, long long& states_checked, char* valid) const {
   const int dof = robot_->dof();
-  // Each motion's interior states i / n, i = 1 … n−1, in van der Corput order: i is visited at the
-  // level of its lowest set bit, so the first checks halve the motion, the next quarter it, and so
-  // on. An end not known to be valid comes first, as i = n: the end itself, not a + (b − a) · 1,
-  // which can round to another state.
-  std::vector<long long>& order = ws.order;
-  order.clear();
-  ws.order_begin.clear();
-  ws.steps.clear();
+  std::vector<MotionCursor>& cursors = ws.cursors;
+  cursors.clear();
   for (std::size_t m = 0; m < count; ++m) {
     const Eigen::Map<const Eigen::VectorXd> a(from[m], dof), b(to[m], dof);
-    const auto n = static_cast<long long>(std::ceil((b - a).norm() / resolution));
-    ws.order_begin.push_back(order.size());
-    ws.steps.push_back(n);
-    if (ends_unknown) order.push_back(n);
-    long long top = 1;
-    while (top < n) top <<= 1;
-    for (long long stride = top; stride >= 1; stride >>= 1) {
-      for (long long i = stride; i < n; i += 2 * stride) order.push_back(i);
-    }
+    cursors.emplace_back(static_cast<long long>(std::ceil((b - a).norm() / resolution)), ends_unknown);
     valid[m] = 1;
   }
-  ws.order_begin.push_back(order.size());
+  // State i of motion m: the end itself for i = n, not a + (b − a) · 1, which can round to another.
+  const auto state_of = [&](std::size_t m, long long i, double* row) {
+    if (i == cursors[m].n) {
+      std::copy_n(to[m], dof, row);
+      return;
+    }
+    const double t = static_cast<double>(i) / static_cast<double>(cursors[m].n);
+    for (int d = 0; d < dof; ++d) row[d] = from[m][d] + (to[m][d] - from[m][d]) * t;
+  };
   // The motions' states side by side through the batch culls, batch_cull::kLanes at a time: the
   // first of each motion, then the second of each still valid, and so on. A motion that collides
   // near its middle (most of a planner's candidate parents and rewires in a cluttered scene) then
   // costs a lane, not a call; a call that holds one motion's states alone stops at its first
   // proven contact. The states they leave unsettled are checked one by one after them all: a
   // contact proven later in a motion spares those (far dearer) checks.
-  const auto state_of = [&](std::size_t m, std::size_t level, double* row) {
-    const long long i = order[ws.order_begin[m] + level];
-    if (i == ws.steps[m]) {
-      std::copy_n(to[m], dof, row);
-      return;
-    }
-    const double t = static_cast<double>(i) / static_cast<double>(ws.steps[m]);
-    for (int d = 0; d < dof; ++d) row[d] = from[m][d] + (to[m][d] - from[m][d]) * t;
-  };
   ws.unsettled.clear();
-  // live: the motions with states left at `level`, in order; the next state to take is live[next]'s.
+  // live: the motions with states left in this round, in order; the next to take a state from is live[next].
   std::vector<std::size_t>& live = ws.live;
   live.clear();
   for (std::size_t m = 0; m < count; ++m) {
-    if (ws.order_begin[m] < ws.order_begin[m + 1]) live.push_back(m);
+    if (!cursors[m].done()) live.push_back(m);
   }
-  std::size_t level = 0, next = 0;
-  std::size_t motion_of[batch_cull::kLanes], level_of[batch_cull::kLanes];
+  std::size_t next = 0;
+  std::size_t motion_of[batch_cull::kLanes];
+  long long state_of_lane[batch_cull::kLanes];
   while (true) {
     int lanes = 0;
     while (lanes < batch_cull::kLanes && !live.empty()) {
-      if (next == live.size()) {  // the level's last: on to the next, without those done
-        ++level;
-        std::erase_if(live, [&](std::size_t m) { return !valid[m] || ws.order_begin[m] + level >= ws.order_begin[m + 1]; });
+      if (next == live.size()) {  // the round's last: on to the next, without those done
+        std::erase_if(live, [&](std::size_t m) { return !valid[m] || cursors[m].done(); });
         next = 0;
         continue;
       }
       const std::size_t m = live[next++];
       if (!valid[m]) continue;
-      state_of(m, level, ws.batch.data() + lanes * dof);
-      motion_of[lanes] = m;
-      level_of[lanes++] = level;
+      state_of_lane[lanes] = cursors[m].take();
+      state_of(m, state_of_lane[lanes], ws.batch.data() + lanes * dof);
+      motion_of[lanes++] = m;
     }
     if (lanes == 0) break;
     for (int l = lanes; l < batch_cull::kLanes; ++l) std::copy_n(ws.batch.data() + (lanes - 1) * dof, dof, ws.batch.data() + l * dof);
@@ -828,7 +849,7 @@ void CollisionWorld::check_motions(std::size_t count, const double* const* from,
       if (settled.free >> l & 1u) {
         ++states_checked;
       } else {
-        ws.unsettled.emplace_back(motion_of[l], level_of[l]);
+        ws.unsettled.emplace_back(motion_of[l], state_of_lane[l]);
       }
     }
   }
