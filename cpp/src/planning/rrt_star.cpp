@@ -804,7 +804,12 @@ void Solver::rewire_additive(int node) {
     // looked for only once their cost would qualify.
     if (cheaper_.size() < k + 8) cheaper_.resize(k + 8);  // only grown: resizing zero-fills what it grows by
     std::fill_n(cheaper_.begin() + static_cast<std::ptrdiff_t>(k), 8, 0);
-    for (std::size_t slot = 0; slot < k; ++slot) cheaper_[slot] = through + edge_cost_[slot] < neighbour_cost_[slot] - 1e-12;
+    {  // Plain pointers: a store through a char pointer could change a vector's own, for all GCC knows.
+      const double* edge = edge_cost_.data();
+      const double* before = neighbour_cost_.data();
+      unsigned char* cheaper = cheaper_.data();
+      for (std::size_t slot = 0; slot < k; ++slot) cheaper[slot] = through + edge[slot] < before[slot] - 1e-12;
+    }
     for (std::size_t base = 0; base < k; base += 8) {
       std::uint64_t eight;
       std::memcpy(&eight, cheaper_.data() + base, sizeof eight);
