@@ -33,6 +33,14 @@
 
 namespace advplan::detail {
 
+/// Room for at least n in a scratch vector that never shrinks: shrunk and grown again, a vector
+/// zero-fills what it grows by (for a radius scan, the whole tree's worth every query; for the
+/// planner's per-neighbour arrays, whatever the neighbour count swings by between nodes).
+template <class T>
+void grow(std::vector<T>& scratch, std::size_t n) {
+  if (scratch.size() < n) scratch.resize(n);
+}
+
 class NearestNeighbors {
  public:
   /// Nodes per block of the scan: a whole number of vectors on every x86-64 level.
@@ -188,13 +196,6 @@ class NearestNeighbors {
     answer_squared_ = {scan_squared_.data(), found};
     previous_matches_ = found;
     return true;
-  }
-
-  /// Room for at least n in a scratch vector that never shrinks: shrunk and grown again, a vector
-  /// zero-fills what it grows by (for a radius scan, the whole tree's worth every query).
-  template <class T>
-  static void grow(std::vector<T>& scratch, std::size_t n) {
-    if (scratch.size() < n) scratch.resize(n);
   }
 
   /// out ← the k nearest of matches_, nearest first, ties by index.

@@ -168,9 +168,9 @@ class Solver {
   bool extend();
   /// The cheapest neighbour whose motion to q_new_ is valid becomes its parent; returns the new node.
   int choose_parent();
-  /// The slot of the lowest candidate_cost_ (ties: the first), as std::min_element finds it for
+  /// The slot of the lowest of candidate_cost_'s first k (ties: the first), as std::min_element finds it for
   /// costs that are not NaN, in a quarter of the dependent steps.
-  int cheapest_slot() const;
+  int cheapest_slot(std::size_t k) const;
   /// choose_parent's pick for bounded prefixes (prefix_bound_ > 0): the same parent, scoring only the
   /// neighbours whose bound could still beat the cheapest scored one. Returns its slot.
   int cheapest_valid_slot_bounded();
@@ -278,9 +278,8 @@ class Solver {
   std::vector<std::size_t> neighbours_;
   std::vector<double> candidate_cost_, rewire_cost_, lower_, scores_;
   std::vector<double> edge_cost_;  ///< per neighbour slot: the edge neighbour → q_new_ (additive costs)
-  /// Per neighbour slot (at least; these two only grow): its cost before the new node (additive costs) …
-  std::vector<double> neighbour_cost_;
-  /// … and (8 zeros past the last slot) 1 if it is cheaper through the new node.
+  std::vector<double> neighbour_cost_;  ///< per neighbour slot: its cost before the new node (additive costs)
+  /// Per neighbour slot (and 8 zeros past the last): 1 if it is cheaper through the new node.
   std::vector<unsigned char> cheaper_;
   /// Per neighbour slot, ‖q_new_ − neighbour‖ (√ of Σᵢ in index order, as JointPathLength sums it),
   /// when a joint-distance cost or the prefix bounds need it: the edge lengths of choose-parent and
@@ -562,12 +561,13 @@ int Solver::choose_parent() {
   const auto near_slot = static_cast<int>(std::find(neighbours_.begin(), neighbours_.end(), near_) - neighbours_.begin());
   if (near_slot == static_cast<int>(neighbours_.size())) neighbours_.push_back(near_);
   const std::size_t k = neighbours_.size();
-  candidate_cost_.resize(k);
+  // The per-slot arrays only grow (detail::grow): the neighbour count swings by thousands.
+  detail::grow(candidate_cost_, k);
   motion_known_.assign(k, 0);
   if (joint_distance_ || prefix_bound_ > 0) {
     // The search's squared distances cover every neighbour but the nearest node appended after them.
     const auto& squared = nn_.squared_distances();
-    distance_.resize(k);
+    detail::grow(distance_, k);
     // Thousands of square roots under a shrinking radius: a loop without a branch, which the
     // compiler vectorises, then the appended nearest node.
     const std::size_t searched = std::min(squared.size(), k);
@@ -588,10 +588,10 @@ int Solver::choose_parent() {
         edge_cost_.swap(distance_);  // not read again for this node
         result_.stats.cost_evaluations += static_cast<long long>(k);
       } else {
-        edge_cost_.resize(k);
+        detail::grow(edge_cost_, k);
         for (std::size_t i = 0; i < k; ++i) edge_cost_[i] = edge(static_cast<int>(neighbours_[i]), q_new_.data(), feature_new_.data());
       }
-      if (neighbour_cost_.size() < k) neighbour_cost_.resize(k);  // only grown, as cheaper_
+      detail::grow(neighbour_cost_, k);
       for (std::size_t i = 0; i < k; ++i) neighbour_cost_[i] = tree_.cost[neighbours_[i]];
       for (std::size_t i = 0; i < k; ++i) candidate_cost_[i] = neighbour_cost_[i] + edge_cost_[i];
     } else {
@@ -609,7 +609,7 @@ int Solver::choose_parent() {
       motion_known_[slot] = valid ? 1 : 2;
       return valid;
     };
-    const int first = cheapest_slot();
+    const int first = cheapest_slot(k);
     if (try_slot(first)) {
       parent_slot = first;
     } else {
@@ -655,10 +655,9 @@ int Solver::choose_parent() {
   return node;
 }
 
-int Solver::cheapest_slot() const {
+int Solver::cheapest_slot(std::size_t k) const {
   // Four running minima side by side (a minimum waits for the one before it: one chain would take
   // the latency of every comparison in turn), then the first slot holding the least.
-  const std::size_t k = candidate_cost_.size();
   const double* c = candidate_cost_.data();
   double m[4] = {INFINITY, INFINITY, INFINITY, INFINITY};
   std::size_t i = 0;
@@ -789,7 +788,7 @@ void Solver::rewire_additive(int node) {
   // slot order, each comparison reading the neighbour's cost as the rewires before left it.
   const double through = tree_.cost[node];
   const std::size_t k = neighbours_.size();
-  rewire_cost_.resize(k);  // per slot: the neighbour's cost through the new node
+  detail::grow(rewire_cost_, k);  // per slot: the neighbour's cost through the new node
   slots_.clear();
   checking_.clear();
   const auto qualify = [&](std::size_t slot, double cost) {
@@ -802,7 +801,7 @@ void Solver::rewire_additive(int node) {
     // first a pass without a branch over the costs choose_parent read (the compiler vectorises it),
     // then those few, found eight slots at a time. Ancestors are rare among the neighbours, and are
     // looked for only once their cost would qualify.
-    if (cheaper_.size() < k + 8) cheaper_.resize(k + 8);  // only grown: resizing zero-fills what it grows by
+    detail::grow(cheaper_, k + 8);
     std::fill_n(cheaper_.begin() + static_cast<std::ptrdiff_t>(k), 8, 0);
     {  // Plain pointers: a store through a char pointer could change a vector's own, for all GCC knows.
       const double* edge = edge_cost_.data();
