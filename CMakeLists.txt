@@ -92,7 +92,7 @@ endfunction()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set(ADVPLAN_CONV_VARIANTS v2 v3 v4)
   set(ADVPLAN_SCAN_VARIANTS v2 v3)  # AVX-512 measured no faster on the scan than AVX2
-  set(ADVPLAN_CULL_VARIANTS v2 v3)  # four doubles per call: one AVX2 vector
+  set(ADVPLAN_CULL_VARIANTS v2 v3)  # eight floats per call: one AVX2 vector
 else()
   set(ADVPLAN_CONV_VARIANTS generic)
   set(ADVPLAN_SCAN_VARIANTS generic)

@@ -14,7 +14,7 @@ packages=(
   build-essential pkg-config python3-venv
   libeigen3-dev libfcl-dev liburdfdom-dev libtinyxml-dev libassimp-dev libompl-dev
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libboost-program-options-dev
-  nlohmann-json3-dev libnanoflann-dev libgtest-dev
+  nlohmann-json3-dev libgtest-dev
 )
 # "glob|package that brings it": files that must exist once the packages are in.
 required_files=()

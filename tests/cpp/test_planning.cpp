@@ -156,6 +156,58 @@ TEST(NearestNeighbors, MatchesBruteForceWhileGrowing) {
   }
 }
 
+// The k-d tree on its own, where a tree is easy to get wrong: nodes repeated exactly (no spread to
+// split on), nodes on a line (one dimension with any spread), clusters far apart; answers compared
+// by their squared distances (repeated nodes tie, and the tree may return either).
+TEST(KdTree, MatchesBruteForceOnRepeatedAndDegenerateNodes) {
+  const int dof = 7;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-3, 3);
+  std::vector<double> states;
+  for (int n = 0; n < 700; ++n) {
+    const int kind = n % 3;
+    for (int i = 0; i < dof; ++i) {
+      if (kind == 0) states.push_back(0.25);                                  // one node, repeated
+      else if (kind == 1) states.push_back(i == 2 ? u(rng) : -1.0);           // a line along dimension 2
+      else states.push_back((n % 2 ? 40.0 : -40.0) + 0.01 * u(rng));        // two tight clusters
+    }
+  }
+  const std::size_t count = states.size() / dof;
+  advplan::detail::KdTree tree;
+  tree.build(states, dof, count);
+  ASSERT_EQ(tree.size(), count);
+  for (int q = 0; q < 300; ++q) {
+    std::vector<double> query(dof);
+    for (auto& x : query) x = q % 4 == 0 ? 0.25 : u(rng) * (q % 2 ? 15.0 : 1.0);
+    std::vector<double> brute;
+    for (std::size_t m = 0; m < count; ++m) {
+      double d = 0;
+      for (int i = 0; i < dof; ++i) d += (states[m * dof + i] - query[i]) * (states[m * dof + i] - query[i]);
+      brute.push_back(d);
+    }
+    std::vector<double> sorted = brute;
+    std::sort(sorted.begin(), sorted.end());
+    double best = std::numeric_limits<double>::infinity();
+    std::size_t found = count;
+    tree.nearest(query.data(), best, found);
+    ASSERT_LT(found, count);
+    ASSERT_EQ(best, sorted[0]) << "query " << q;
+    ASSERT_EQ(brute[found], best) << "query " << q;
+    const std::size_t k = 1 + static_cast<std::size_t>(q) % 50;
+    std::vector<advplan::detail::KdTree::Match> matches;
+    tree.k_nearest(query.data(), k, matches);
+    ASSERT_EQ(matches.size(), k);
+    std::sort(matches.begin(), matches.end());
+    for (std::size_t j = 0; j < k; ++j) ASSERT_EQ(matches[j].first, sorted[j]) << "query " << q << ", k = " << k;
+    const double limit = sorted[k - 1];  // strictly within: the nodes closer than the k-th
+    matches.clear();
+    tree.within(query.data(), limit, matches);
+    const auto expected = static_cast<std::size_t>(std::lower_bound(sorted.begin(), sorted.end(), limit) - sorted.begin());
+    ASSERT_EQ(matches.size(), expected) << "query " << q;
+    for (const auto& [squared, node] : matches) ASSERT_EQ(squared, brute[node]);
+  }
+}
+
 #include "advplan/collision/collision_world.hpp"
 #include "advplan/planning/rrt_star.hpp"
 

@@ -2,24 +2,22 @@
 // Nearest neighbours over the planner's growing node set, Euclidean in joint space.
 //
 // Two structures hold the same nodes and give the same answers (the same squared distances, summed
-// dimension by dimension in one order, the same strict radius test):
+// dimension by dimension in one order by one vector kernel, the same strict radius test):
 // - a linear scan over nodes stored in blocks of kLanes, dimension-major within a block (a
 //   structure of arrays), so the distance loop is straight vector code with no branches, compiled
 //   for each x86-64 level and run on the widest the CPU has (planning/scan_kernels.hpp). The
 //   planner's radius queries return a good part of the tree (r = γ (ln n / n)^(1/d) is over a
 //   radian in 7-D for thousands of nodes), and there a k-d tree visits almost every leaf anyway;
-// - a k-d tree (nanoflann's), cheaper when the answer is a small part of a large tree: the nearest
-//   node beyond kScanNearest nodes, a radius or k-nearest query that returns less than 1/kScanShare
-//   of the nodes. It is one static tree over the nodes but the latest few (at most 1/kTailShare of
-//   those it holds), which the scan adds to its answers, rebuilt when they grow more: one search of
-//   one tree, where nanoflann's dynamic index (a logarithmic forest of static trees) searched
-//   every tree of the forest.
+// - a k-d tree whose leaves are such blocks (planning/kd_tree.hpp), cheaper when the answer is a
+//   small part of a large tree: the nearest node beyond kScanNearest nodes, a radius or k-nearest
+//   query that returns less than 1/kScanShare of the nodes. It is one static tree over the nodes
+//   but the latest few (at most 1/kTailShare of those it holds), which the scan adds to its
+//   answers, rebuilt when they grow more: one search of one tree.
 // Both give the same set, in the same order (by index, or nearest first then by index), so which one
 // answers changes the time of a query, not its answer — but for exact ties in distance, which random
 // states do not produce: the k-d tree orders those as it finds them.
 
-#include <nanoflann.hpp>
-
+#include "planning/kd_tree.hpp"
 #include "planning/scan_kernels.hpp"
 
 #include <algorithm>
@@ -57,25 +55,22 @@ class NearestNeighbors {
   static constexpr std::size_t kTailShare = 8;
 
   /// `states` holds dof doubles per node and must outlive this object; nodes are added in order.
-  NearestNeighbors(const std::vector<double>& states, int dof)
-      : adaptor_{states, dof, 0},
-        index_(dof, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {}
+  NearestNeighbors(const std::vector<double>& states, int dof) : states_(states), dof_(dof) {}
 
   std::size_t size() const { return size_; }
 
   /// Makes node `index` (already in `states`, and the next one: 0, 1, 2, …) searchable.
   void add(std::size_t index) {
-    const auto dof = static_cast<std::size_t>(adaptor_.dof);
+    const auto dof = static_cast<std::size_t>(dof_);
     if (index >= std::numeric_limits<std::uint32_t>::max()) throw std::length_error("NearestNeighbors: more than 2³² − 1 nodes");
     // A new block starts filled with +∞, so that its unused lanes are never within any radius.
     if (index % kLanes == 0) blocks_.resize(blocks_.size() + dof * kLanes, std::numeric_limits<double>::infinity());
     double* block = blocks_.data() + (index / kLanes) * dof * kLanes;
-    for (std::size_t d = 0; d < dof; ++d) block[d * kLanes + index % kLanes] = adaptor_.states[index * dof + d];
+    for (std::size_t d = 0; d < dof; ++d) block[d * kLanes + index % kLanes] = states_[index * dof + d];
     ++size_;
     // The tree takes every whole block once the tail outgrows its share (the tail starts a block).
-    if (size_ > kScanNearest && (size_ - adaptor_.count) * kTailShare > adaptor_.count + kScanNearest) {
-      adaptor_.count = size_ / kLanes * kLanes;
-      index_.buildIndex();
+    if (size_ > kScanNearest && (size_ - tree_.size()) * kTailShare > tree_.size() + kScanNearest) {
+      tree_.build(states_, dof_, size_ / kLanes * kLanes);
     }
   }
 
@@ -85,7 +80,7 @@ class NearestNeighbors {
     std::size_t found = 0;
     // The tail by the scan (all of the nodes while they are few), then the tree, which only
     // improves on it.
-    scan(query, adaptor_.count / kLanes, [&](std::size_t first, const double* squared) {
+    scan(query, tree_.size() / kLanes, [&](std::size_t first, const double* squared) {
       for (int lane = 0; lane < kLanes; ++lane) {
         if (squared[lane] < best) {
           best = squared[lane];
@@ -93,14 +88,7 @@ class NearestNeighbors {
         }
       }
     });
-    if (adaptor_.count > 0) {
-      const double tail_best = best;
-      const std::size_t tail_found = found;
-      nanoflann::KNNResultSet<double, std::size_t, std::size_t> result(1);
-      result.init(&found, &best);
-      result.addPoint(tail_best, tail_found);  // the tail's nearest, or +∞ for an empty tail
-      index_.findNeighbors(result, query, nanoflann::SearchParams());
-    }
+    tree_.nearest(query, best, found);
     return found;
   }
 
@@ -113,12 +101,7 @@ class NearestNeighbors {
   void k_nearest(const double* query, std::size_t k, std::vector<std::size_t>& out) {
     matches_.clear();
     if (k * kScanShare < size_) {
-      indices_.resize(k);
-      tree_squared_.resize(k);
-      nanoflann::KNNResultSet<double, std::size_t, std::size_t> result(k);
-      result.init(indices_.data(), tree_squared_.data());
-      index_.findNeighbors(result, query, nanoflann::SearchParams());
-      for (std::size_t j = 0; j < result.size(); ++j) matches_.emplace_back(tree_squared_[j], indices_[j]);
+      tree_.k_nearest(query, k, matches_);
       add_tail(query, std::numeric_limits<double>::infinity());
     } else {
       scan(query, 0, [&](std::size_t first, const double* squared) {
@@ -153,16 +136,16 @@ class NearestNeighbors {
   /// squared distance of node first + lane (+∞ for the last block's unused lanes).
   template <class Visit>
   void scan(const double* query, std::size_t first_block, Visit&& visit) const {
-    const auto block_size = static_cast<std::size_t>(adaptor_.dof) * kLanes;
+    const auto block_size = static_cast<std::size_t>(dof_) * kLanes;
     const std::size_t block_count = blocks_.size() / block_size - first_block;
     grow(scanned_squared_, block_count * kLanes);
-    distances_kernel_(blocks_.data() + first_block * block_size, block_count, adaptor_.dof, query, scanned_squared_.data());
+    distances_kernel_(blocks_.data() + first_block * block_size, block_count, dof_, query, scanned_squared_.data());
     for (std::size_t b = 0; b < block_count; ++b) visit((first_block + b) * kLanes, scanned_squared_.data() + b * kLanes);
   }
 
   /// Appends to matches_ the nodes the k-d tree leaves out that are within sqrt(limit) (strictly).
   void add_tail(const double* query, double limit) {
-    scan(query, adaptor_.count / kLanes, [&](std::size_t first, const double* squared) {
+    scan(query, tree_.size() / kLanes, [&](std::size_t first, const double* squared) {
       for (int lane = 0; lane < kLanes; ++lane) {
         const std::size_t index = first + static_cast<std::size_t>(lane);
         if (index < size_ && squared[lane] < limit) matches_.emplace_back(squared[lane], index);
@@ -180,19 +163,16 @@ class NearestNeighbors {
     previous_size_ = size_;
     if (!scanned) {
       matches_.clear();
-      tree_matches_.clear();
-      nanoflann::RadiusResultSet<double, std::size_t> result(limit, tree_matches_);
-      index_.findNeighbors(result, query, nanoflann::SearchParams());
-      for (const auto& [index, squared] : tree_matches_) matches_.emplace_back(squared, index);
+      tree_.within(query, limit, matches_);
       add_tail(query, limit);
       previous_matches_ = matches_.size();
       return false;
     }
-    const std::size_t block_count = blocks_.size() / (static_cast<std::size_t>(adaptor_.dof) * kLanes);
+    const std::size_t block_count = blocks_.size() / (static_cast<std::size_t>(dof_) * kLanes);
     grow(scan_index_, block_count * kLanes);
     grow(scan_squared_, block_count * kLanes);
     const std::size_t found =
-        within_kernel_(blocks_.data(), block_count, adaptor_.dof, query, limit, scan_index_.data(), scan_squared_.data());
+        within_kernel_(blocks_.data(), block_count, dof_, query, limit, scan_index_.data(), scan_squared_.data());
     answer_squared_ = {scan_squared_.data(), found};
     previous_matches_ = found;
     return true;
@@ -219,21 +199,9 @@ class NearestNeighbors {
     answer_squared_ = squared_;
   }
 
-  /// The nodes the k-d tree holds: the first `count`.
-  struct Adaptor {
-    const std::vector<double>& states;
-    int dof;
-    std::size_t count;
-    std::size_t kdtree_get_point_count() const { return count; }
-    double kdtree_get_pt(std::size_t index, std::size_t dim) const { return states[index * static_cast<std::size_t>(dof) + dim]; }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-      return false;
-    }
-  };
-  using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, -1, std::size_t>;
-  Adaptor adaptor_;
-  Index index_;
+  const std::vector<double>& states_;
+  int dof_;
+  KdTree tree_;  ///< nodes 0 … tree_.size() − 1; the scan adds the rest
   std::size_t size_ = 0;
   std::size_t previous_matches_ = 0, previous_size_ = 0;
   std::vector<double> blocks_;  ///< kLanes nodes per block, dof × kLanes doubles, dimension-major
@@ -242,11 +210,8 @@ class NearestNeighbors {
   mutable std::vector<double> scanned_squared_;  ///< the scan's squared distances, kLanes per block
   std::vector<std::uint32_t> scan_index_;  ///< the radius scan's answer, answer_squared_.size() nodes (room for every lane)
   std::vector<double> scan_squared_;       ///< its squared distances (room for every lane)
-  std::vector<std::size_t> indices_;
-  std::vector<double> tree_squared_;
   std::vector<double> squared_;  ///< the squared distances of an answer taken from matches_
   std::span<const double> answer_squared_;  ///< the last answer's: squared_, or the radius scan's
-  std::vector<std::pair<std::size_t, double>> tree_matches_;
   std::vector<std::pair<double, std::size_t>> matches_;  ///< (squared distance, index)
 };
 
