@@ -171,6 +171,23 @@ class Solver {
   /// The slot of the lowest of candidate_cost_'s first k (ties: the first), as std::min_element finds it for
   /// costs that are not NaN, in a quarter of the dependent steps.
   int cheapest_slot(std::size_t k) const;
+  /// marks_, with room for k slots and the 8 zero bytes past them that for_each_marked reads.
+  unsigned char* slot_marks(std::size_t k) {
+    detail::grow(marks_, k + 8);
+    std::fill_n(marks_.begin() + static_cast<std::ptrdiff_t>(k), 8, 0);
+    return marks_.data();
+  }
+  /// visit(slot) for each of the first k slots marked 1 in marks_, in slot order, eight at a time:
+  /// a mark set by a pass without a branch (which the compiler vectorises) picks out a few slots
+  /// of thousands.
+  template <class Visit>
+  void for_each_marked(std::size_t k, Visit&& visit) const {
+    for (std::size_t base = 0; base < k; base += 8) {
+      std::uint64_t eight;
+      std::memcpy(&eight, marks_.data() + base, sizeof eight);
+      for (; eight != 0; eight &= eight - 1) visit(base + static_cast<std::size_t>(std::countr_zero(eight)) / 8);  // one bit per mark
+    }
+  }
   /// choose_parent's pick for bounded prefixes (prefix_bound_ > 0): the same parent, scoring only the
   /// neighbours whose bound could still beat the cheapest scored one. Returns its slot.
   int cheapest_valid_slot_bounded();
@@ -279,8 +296,8 @@ class Solver {
   std::vector<double> candidate_cost_, rewire_cost_, lower_, scores_;
   std::vector<double> edge_cost_;  ///< per neighbour slot: the edge neighbour → q_new_ (additive costs)
   std::vector<double> neighbour_cost_;  ///< per neighbour slot: its cost before the new node (additive costs)
-  /// Per neighbour slot (and 8 zeros past the last): 1 if it is cheaper through the new node.
-  std::vector<unsigned char> cheaper_;
+  /// Per neighbour slot, 0 or 1, and 8 zeros past the last (slot_marks, for_each_marked).
+  std::vector<unsigned char> marks_;
   /// Per neighbour slot, ‖q_new_ − neighbour‖ (√ of Σᵢ in index order, as JointPathLength sums it),
   /// when a joint-distance cost or the prefix bounds need it: the edge lengths of choose-parent and
   /// rewiring alike.
@@ -614,11 +631,16 @@ int Solver::choose_parent() {
       parent_slot = first;
     } else {
       const std::pair<double, int> bar{candidate_cost_[near_slot], near_slot};
+      {  // Plain pointers: see rewire_additive.
+        const double* cost = candidate_cost_.data();
+        unsigned char* ahead = slot_marks(k);
+        for (std::size_t i = 0; i < k; ++i) ahead[i] = cost[i] <= bar.first;  // ties sorted out below
+      }
       ranked_.clear();
-      for (std::size_t i = 0; i < k; ++i) {
+      for_each_marked(k, [&](std::size_t i) {
         const std::pair<double, int> entry{candidate_cost_[i], static_cast<int>(i)};
         if (entry < bar && static_cast<int>(i) != first) ranked_.push_back(entry);
-      }
+      });
       const auto after = std::greater<std::pair<double, int>>();
       std::make_heap(ranked_.begin(), ranked_.end(), after);
       parent_slot = near_slot;
@@ -801,22 +823,15 @@ void Solver::rewire_additive(int node) {
     // first a pass without a branch over the costs choose_parent read (the compiler vectorises it),
     // then those few, found eight slots at a time. Ancestors are rare among the neighbours, and are
     // looked for only once their cost would qualify.
-    detail::grow(cheaper_, k + 8);
-    std::fill_n(cheaper_.begin() + static_cast<std::ptrdiff_t>(k), 8, 0);
     {  // Plain pointers: a store through a char pointer could change a vector's own, for all GCC knows.
       const double* edge = edge_cost_.data();
       const double* before = neighbour_cost_.data();
-      unsigned char* cheaper = cheaper_.data();
+      unsigned char* cheaper = slot_marks(k);
       for (std::size_t slot = 0; slot < k; ++slot) cheaper[slot] = through + edge[slot] < before[slot] - 1e-12;
     }
-    for (std::size_t base = 0; base < k; base += 8) {
-      std::uint64_t eight;
-      std::memcpy(&eight, cheaper_.data() + base, sizeof eight);
-      for (; eight != 0; eight &= eight - 1) {  // each byte is 0 or 1: one set bit per cheaper slot
-        const std::size_t slot = base + static_cast<std::size_t>(std::countr_zero(eight)) / 8;
-        if (ancestor_stamp_[neighbours_[slot]] != stats.iterations) qualify(slot, through + edge_cost_[slot]);
-      }
-    }
+    for_each_marked(k, [&](std::size_t slot) {
+      if (ancestor_stamp_[neighbours_[slot]] != stats.iterations) qualify(slot, through + edge_cost_[slot]);
+    });
   } else {
     for (std::size_t slot = 0; slot < k; ++slot) {
       const int n = static_cast<int>(neighbours_[slot]);
