@@ -49,4 +49,49 @@ TEST(MotionEncoder, PrefixEncodingIsTheEncodersToTheBit) {
   }
 }
 
+// Consecutive prefixes share their leading nodes (a planner's candidates: one tree path plus an
+// edge, siblings, a parent and its child), and encode_prefix keeps the rows of what they share:
+// each must still be the encoder's r of its own path, to the bit — prefixes that grow, shrink,
+// repeat, diverge at the root or one node before the end, with two encoders taking turns on the
+// same thread (each must use its own rows, never the other's).
+TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
+  const auto arm = std::make_shared<RobotModel>(advplan::test::load_human_arm());
+  const MotionEncoder drawn(arm, {"shoulder", "elbow", "hand"}, 30, MotionEncoder::Normalisation::None, 0.15);
+  const MotionEncoder other(arm, {"shoulder", "elbow", "hand"}, 20, MotionEncoder::Normalisation::MeanDirection, 0.3);
+  const int dof = arm->dof();
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> unit(0, 1);
+  // A random tree: node 0 the root, each later node under an earlier one, a long or a short step away.
+  const int nodes = 60;
+  RowMatrixXd state(nodes, dof);
+  std::vector<int> parent(nodes, -1);
+  for (int i = 0; i < nodes; ++i) {
+    if (i > 0) parent[i] = static_cast<int>(rng() % static_cast<unsigned>(i));
+    for (int j = 0; j < dof; ++j) {
+      const double lo = arm->lower_limits()[j], hi = arm->upper_limits()[j];
+      state(i, j) = (i > 0 && i % 4 == 0) ? std::clamp(state(parent[i], j) + 0.01 * (unit(rng) - 0.5), lo, hi) : lo + unit(rng) * (hi - lo);
+    }
+  }
+  for (int trial = 0; trial < 300; ++trial) {
+    const MotionEncoder& encoder = trial % 5 == 4 ? other : drawn;
+    // The path to a node (60 nodes, 300 trials: many share all or part of one), every other one a state longer.
+    const int node = static_cast<int>(rng() % nodes);
+    std::vector<int> chain;
+    for (int n = node; n >= 0; n = parent[n]) chain.insert(chain.begin(), n);
+    RowMatrixXd path(static_cast<Eigen::Index>(chain.size()) + (trial % 2), dof);
+    for (std::size_t i = 0; i < chain.size(); ++i) path.row(static_cast<Eigen::Index>(i)) = state.row(chain[i]);
+    if (trial % 2) {
+      for (int j = 0; j < dof; ++j) path(path.rows() - 1, j) = arm->lower_limits()[j] + unit(rng) * (arm->upper_limits()[j] - arm->lower_limits()[j]);
+    }
+    if (path.rows() < 2) continue;
+    const RowMatrixXd expected = encoder.encode(path);
+    const RowMatrixXd points = encoder.key_points(path);
+    std::vector<double> got(static_cast<std::size_t>(expected.size()));
+    encoder.encode_prefix(path.data(), points.data(), static_cast<int>(path.rows()), got.data());
+    for (Eigen::Index k = 0; k < expected.size(); ++k) {
+      ASSERT_EQ(got[static_cast<std::size_t>(k)], expected.data()[k]) << "trial " << trial << " (" << path.rows() << " states), value " << k;
+    }
+  }
+}
+
 }  // namespace

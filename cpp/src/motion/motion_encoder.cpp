@@ -164,22 +164,51 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
   const int dof = robot_->dof();
   const int stride = 3 * num_key_points_;
   const int w = width();
-  thread_local std::vector<int> pieces_of;  // per edge, computed once
-  pieces_of.clear();
-  int rows = 1;
-  for (int i = 0; i + 1 < n; ++i) {
-    pieces_of.push_back(edge_pieces(states + i * dof, states + (i + 1) * dof));
-    rows += pieces_of.back();
-  }
+  // The previous call's prefix, per thread: its rows up to a node depend on nothing but the states
+  // and key points up to that node (and this encoder), so the rows of the nodes this prefix shares
+  // with it, from the root on, are kept. A planner's batches share most of their nodes: every
+  // rewiring candidate is the new node's path plus one edge, and candidate parents share ancestors.
+  struct Previous {
+    std::uint64_t encoder = 0;  ///< id_ of the encoder that wrote the rows (0: none)
+    std::vector<double> states, points;
+    std::vector<int> node_row, pieces_of;  ///< per node its row; per edge its pieces
+  };
+  thread_local Previous previous;
   thread_local std::vector<double> directions, arc, q, points;
   thread_local EdgeMemo memo;
-  directions.resize(static_cast<std::size_t>(rows) * w);
-  arc.assign(static_cast<std::size_t>(rows), 0.0);
+  int shared = 0;  // leading nodes the same as the previous prefix's, bit for bit
+  if (previous.encoder == id_) {
+    const int before = static_cast<int>(previous.node_row.size());
+    const auto bytes_of = [](int count, int width) { return static_cast<std::size_t>(count) * static_cast<std::size_t>(width) * sizeof(double); };
+    while (shared < std::min(n, before) &&
+           std::memcmp(states + static_cast<std::ptrdiff_t>(shared) * dof, previous.states.data() + static_cast<std::ptrdiff_t>(shared) * dof, bytes_of(1, dof)) == 0 &&
+           std::memcmp(node_points + static_cast<std::ptrdiff_t>(shared) * stride, previous.points.data() + static_cast<std::ptrdiff_t>(shared) * stride, bytes_of(1, stride)) == 0) {
+      ++shared;
+    }
+  }
+  std::vector<int>& pieces_of = previous.pieces_of;  // per edge; the shared edges' stay
+  pieces_of.resize(static_cast<std::size_t>(std::max(n - 1, 0)));
+  int rows = 1;
+  for (int i = 0; i + 1 < n; ++i) {
+    if (i + 1 >= shared) pieces_of[i] = edge_pieces(states + i * dof, states + (i + 1) * dof);
+    rows += pieces_of[i];
+  }
+  previous.encoder = 0;  // until the rows are all written (a throw below must not leave half of them)
+  previous.states.assign(states, states + static_cast<std::ptrdiff_t>(n) * dof);
+  previous.points.assign(node_points, node_points + static_cast<std::ptrdiff_t>(n) * stride);
+  previous.node_row.resize(static_cast<std::size_t>(n));
+  directions.resize(static_cast<std::size_t>(rows) * w);  // keeps the shared rows
+  arc.resize(static_cast<std::size_t>(rows));
   q.resize(dof);
   points.resize(stride);
-  chain_directions(node_points, directions.data());
-  int row = 1;
-  for (int i = 0; i + 1 < n; ++i) {
+  if (shared == 0) {
+    chain_directions(node_points, directions.data());
+    arc[0] = 0.0;
+    previous.node_row[0] = 0;
+    shared = 1;
+  }
+  int row = previous.node_row[shared - 1] + 1;
+  for (int i = shared - 1; i + 1 < n; ++i) {
     const double* a = states + i * dof;
     const double* b = a + dof;
     const int pieces = pieces_of[i];
@@ -187,6 +216,7 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
     chain_directions(node_points + (i + 1) * stride, end_row);
     if (pieces == 1) {
       arc[row] = arc[row - 1] + direction_step(end_row - w, end_row);
+      previous.node_row[i + 1] = row;
       ++row;
       continue;
     }
@@ -205,16 +235,16 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
       std::vector<double> drawn(static_cast<std::size_t>(pieces - 1) * w + pieces);
       const double* start_row = end_row - static_cast<std::ptrdiff_t>(pieces) * w;  // node i's directions
       double* steps = drawn.data() + static_cast<std::ptrdiff_t>(pieces - 1) * w;
-      const double* previous = forward ? start_row : end_row;
+      const double* before = forward ? start_row : end_row;
       for (int k = 1; k < pieces; ++k) {
         interpolate(from, to, k, pieces, dof, q.data());  // from ≤ to already: edge_state's rule
         key_points_of(q.data(), points.data());
         double* current = drawn.data() + static_cast<std::ptrdiff_t>(k - 1) * w;
         chain_directions(points.data(), current);
-        steps[k - 1] = direction_step(previous, current);
-        previous = current;
+        steps[k - 1] = direction_step(before, current);
+        before = current;
       }
-      steps[pieces - 1] = direction_step(previous, forward ? end_row : start_row);
+      steps[pieces - 1] = direction_step(before, forward ? end_row : start_row);
       entry = &memo.insert(std::move(drawn));
     }
     const double* steps = entry->data() + static_cast<std::ptrdiff_t>(pieces - 1) * w;
@@ -224,8 +254,10 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
       arc[row] = arc[row - 1] + steps[forward ? k - 1 : pieces - k];
     }
     arc[row] = arc[row - 1] + steps[forward ? pieces - 1 : 0];
+    previous.node_row[i + 1] = row;
     ++row;
   }
+  previous.encoder = id_;
   encode_directions(directions.data(), arc.data(), rows, out);
 }
 
