@@ -73,6 +73,7 @@ struct Model {
   const Real* obstacle_capsule = nullptr;  ///< 8 per obstacle
   const Real* obstacle_core = nullptr;     ///< 8 per obstacle
   const Real* obstacle_box = nullptr;      ///< 15 per obstacle: the world in the box's frame (12), half its sides (3)
+  const int* obstacle_box_aligned = nullptr;  ///< 1: that frame's rotation is the identity (in Real)
   /// Self-collision: pairs of balls, every shape of one against every shape of the other.
   int num_pairs = 0;
   const int* pair_ball = nullptr;  ///< 2 per pair

@@ -244,23 +244,29 @@ Capsule constant_capsule(const Real* c) { return {constant(c), constant(c + 3), 
   return sum;
 }
 
-/// A ball and a box are apart with `margin` to spare (ball_box_apart).
-[[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, Real radius, const Real* box, Real margin) {
+/// Point p in an obstacle box's frame (box: the world in its frame, 12 numbers). `aligned`: the
+/// box's rotation is the identity; its products are then p's coordinates times 1 and 0, exact, so
+/// leaving them out gives the same numbers (but for the sign of a zero).
+[[gnu::always_inline]] inline Point in_box_frame(const Point& p, const Real* box, bool aligned) {
   Point local;
   for (int i = 0; i < 3; ++i) {
-    local.x[i] = box[3 * i] * centre.x[0] + box[3 * i + 1] * centre.x[1] + box[3 * i + 2] * centre.x[2] + box[9 + i];
+    local.x[i] = aligned ? p.x[i] + box[9 + i] : box[3 * i] * p.x[0] + box[3 * i + 1] * p.x[1] + box[3 * i + 2] * p.x[2] + box[9 + i];
   }
-  const Real reach = radius + margin;
-  return outside_box_squared(local, box) > reach * reach;
+  return local;
 }
 
-/// The capsule's segment in the box's frame: its midpoint c and half of it, e.
-[[gnu::always_inline]] inline void in_box_frame(const Capsule& x, const Real* box, Point& c, Point& e) {
+/// A ball and an obstacle box are apart with `margin` to spare (ball_box_apart).
+[[gnu::always_inline]] inline Mask ball_box_apart(const Point& centre, Real radius, const Real* box, bool aligned, Real margin) {
+  const Real reach = radius + margin;
+  return outside_box_squared(in_box_frame(centre, box, aligned), box) > reach * reach;
+}
+
+/// The capsule's segment in an obstacle box's frame: its midpoint c and half of it, e.
+[[gnu::always_inline]] inline void in_box_frame(const Capsule& x, const Real* box, bool aligned, Point& c, Point& e) {
+  const Point a = in_box_frame(x.a, box, aligned), b = in_box_frame(x.b, box, aligned);
   for (int i = 0; i < 3; ++i) {
-    const V a = box[3 * i] * x.a.x[0] + box[3 * i + 1] * x.a.x[1] + box[3 * i + 2] * x.a.x[2] + box[9 + i];
-    const V b = box[3 * i] * x.b.x[0] + box[3 * i + 1] * x.b.x[1] + box[3 * i + 2] * x.b.x[2] + box[9 + i];
-    c.x[i] = (a + b) * 0.5;
-    e.x[i] = (b - a) * 0.5;
+    c.x[i] = (a.x[i] + b.x[i]) * 0.5;
+    e.x[i] = (b.x[i] - a.x[i]) * 0.5;
   }
 }
 
@@ -282,18 +288,18 @@ Capsule constant_capsule(const Real* c) { return {constant(c), constant(c + 3), 
 }
 
 /// The same for an obstacle box (15 numbers: the world in its frame, half its sides).
-[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const Real* box, Real margin) {
+[[gnu::always_inline]] inline Mask capsule_box_separated(const Capsule& x, const Real* box, bool aligned, Real margin) {
   Point c, e;
-  in_box_frame(x, box, c, e);
+  in_box_frame(x, box, aligned, c, e);
   return separated_from_box(c, e, box + 12, x.radius, margin);
 }
 
 /// Lanes in which a capsule inside a robot shape reaches `depth` into the box: a ball of it, at
 /// an end or the middle, overlaps the box by that much, or its segment meets the box shrunk by it
 /// on every side (no separating axis among the six of a segment and a box: exact for these two).
-[[gnu::always_inline]] inline Mask capsule_in_box(const Capsule& x, const Real* box, Real depth) {
+[[gnu::always_inline]] inline Mask capsule_in_box(const Capsule& x, const Real* box, bool aligned, Real depth) {
   Point c, e;
-  in_box_frame(x, box, c, e);
+  in_box_frame(x, box, aligned, c, e);
   Mask inside = splat(0.0) != 0.0;
   const Real within = x.radius - depth;
   if (within > 0.0) {
@@ -370,6 +376,7 @@ struct Batch {
     const Capsule obstacle_core = constant_capsule(m.obstacle_core + 8 * o);
     const bool is_box = m.obstacle_is_box[o];
     const Real* box = m.obstacle_box + 15 * o;
+    const bool aligned = m.obstacle_box_aligned[o];
     Mask apart = splat(0.0) == 0.0, touching = splat(0.0) != 0.0;
     for (int i = m.ball_shapes_begin[k]; i < m.ball_shapes_begin[k + 1]; ++i) {
       const int shape = m.ball_shapes[i];
@@ -379,8 +386,8 @@ struct Batch {
       if (is_box) {
         Point middle;
         for (int d = 0; d < 3; ++d) middle.x[d] = (x.a.x[d] + x.b.x[d]) / 2;
-        shape_apart = ball_box_apart(middle, x.radius + x.half_length, box, m.margin);
-        if (x.half_length > 0.0 && !all(shape_apart | ~pending)) shape_apart |= capsule_box_separated(x, box, m.margin);
+        shape_apart = ball_box_apart(middle, x.radius + x.half_length, box, aligned, m.margin);
+        if (x.half_length > 0.0 && !all(shape_apart | ~pending)) shape_apart |= capsule_box_separated(x, box, aligned, m.margin);
       }
       if (!all(shape_apart | ~pending)) shape_apart |= capsules_apart(x, obstacle, m.margin);
       apart &= shape_apart;
@@ -389,7 +396,7 @@ struct Batch {
       const Mask unsettled = pending & ~shape_apart & ~touching;
       if (any(unsettled) && m.shape_core[8 * shape + 6] > 0.0 && (is_box || obstacle_core.radius > 0.0)) {
         const Capsule& inner = core(shape);
-        touching |= unsettled & (is_box ? capsule_in_box(inner, box, m.proof_margin)
+        touching |= unsettled & (is_box ? capsule_in_box(inner, box, aligned, m.proof_margin)
                                         : capsules_overlap(inner, obstacle_core, m.proof_margin));
       }
       // Done once no lane of `pending` could still be apart or still be proven in contact.
@@ -402,7 +409,7 @@ struct Batch {
   Mask ball_apart_from_obstacle(int k, int o) {
     const Point& centre = centres[k];
     const Real radius = m.ball_radius[k];
-    if (m.obstacle_is_box[o]) return ball_box_apart(centre, radius, m.obstacle_box + 15 * o, m.margin);
+    if (m.obstacle_is_box[o]) return ball_box_apart(centre, radius, m.obstacle_box + 15 * o, m.obstacle_box_aligned[o], m.margin);
     const Real* c = m.obstacle_capsule + 8 * o;
     const Real reach = radius + c[6] + m.margin;
     return point_segment_distance_squared(centre, constant(c), constant(c + 3)) > reach * reach;

@@ -213,7 +213,7 @@ struct CollisionWorld::Impl {
   /// The robot, its balls and pairs and the obstacles as the batch culls read them.
   struct CullArrays {
     std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
-        shape_link, shape_is_box, obstacle_is_box, pair_ball;
+        shape_link, shape_is_box, obstacle_is_box, obstacle_box_aligned, pair_ball;
     std::vector<double> held;
     std::vector<batch_cull::Real> origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core, shape_box,
         obstacle_capsule, obstacle_core, obstacle_box;
@@ -347,20 +347,26 @@ struct CollisionWorld::Impl {
     c.obstacle_capsule.clear();
     c.obstacle_core.clear();
     c.obstacle_box.clear();
+    c.obstacle_box_aligned.clear();
     c.obstacle_extent = 0;
     for (const Obstacle* obstacle : obstacle_list) {
       c.obstacle_extent = std::max(c.obstacle_extent, capsule_extent(obstacle->capsule));
       c.obstacle_is_box.push_back(obstacle->shape.type == ShapeType::Box ? 1 : 0);
       append_capsule(c.obstacle_capsule, obstacle->capsule);
       append_capsule(c.obstacle_core, obstacle->core);
+      const std::size_t first = c.obstacle_box.size();
       append_pose(c.obstacle_box, obstacle->box.T_box_world);
       append(c.obstacle_box, {obstacle->box.half.x(), obstacle->box.half.y(), obstacle->box.half.z()});
+      bool aligned = true;  // the rotation's rows as the kernel reads them, exactly the identity's
+      for (int i = 0; i < 9; ++i) aligned = aligned && c.obstacle_box[first + static_cast<std::size_t>(i)] == (i % 4 == 0 ? 1.0f : 0.0f);
+      c.obstacle_box_aligned.push_back(aligned ? 1 : 0);
     }
     c.model.num_obstacles = static_cast<int>(obstacle_list.size());
     c.model.obstacle_is_box = c.obstacle_is_box.data();
     c.model.obstacle_capsule = c.obstacle_capsule.data();
     c.model.obstacle_core = c.obstacle_core.data();
     c.model.obstacle_box = c.obstacle_box.data();
+    c.model.obstacle_box_aligned = c.obstacle_box_aligned.data();
     set_cull_margins();
   }
 
