@@ -35,6 +35,10 @@ double float_margin(double extent, int links, double at_least);
 /// Joint kinds of Model::joint_kind.
 enum JointKind : int { kFixed = 0, kRevoluteAboutCoordinateAxis = 1, kRevolute = 2, kPrismatic = 3 };
 
+/// Rotations of joint origins (Model::origin_rotates): the identity, a signed permutation of the
+/// axes (URDF's rpy of quarter turns, stored exactly: entries 0 and ±1), anything else.
+enum OriginRotation : int { kIdentity = 0, kGeneral = 1, kSignedPermutation = 2 };
+
 /// A robot among obstacles as flat arrays (CollisionWorld builds it and owns the storage). Poses
 /// are 12 numbers: the rotation row by row, then the translation. A capsule is 8: the segment's
 /// ends a and b, the radius, half the segment's length.
@@ -47,7 +51,11 @@ struct Model {
   const int* active = nullptr;          ///< the joint's index in the state, or −1 (held)
   const double* held = nullptr;         ///< the position of a joint outside the chain
   const Real* origin = nullptr;       ///< 12 per link: the joint frame in the parent link
-  const int* origin_rotates = nullptr;  ///< 0: origin's rotation is the identity
+  const int* origin_rotates = nullptr;  ///< OriginRotation of each link's origin
+  /// kSignedPermutation: column j of the origin's rotation is origin_sign[3 · link + j] times axis
+  /// origin_permutation[3 · link + j].
+  const int* origin_permutation = nullptr;
+  const Real* origin_sign = nullptr;
   const int* axis_index = nullptr;      ///< kRevoluteAboutCoordinateAxis: 0, 1, 2 for x, y, z
   const Real* axis_sign = nullptr;    ///< kRevoluteAboutCoordinateAxis: ±1
   const Real* axis = nullptr;         ///< 3 per link: the unit axis in the joint frame

@@ -98,13 +98,21 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     const Pose& P = poses[m.parent[link]];
     Pose& T = poses[link];
     const Real* o = m.origin + 12 * link;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        T.r[3 * i + j] = m.origin_rotates[link] ? P.r[3 * i] * o[j] + P.r[3 * i + 1] * o[3 + j] + P.r[3 * i + 2] * o[6 + j]
-                                                : P.r[3 * i + j];
+    const int rotation = m.origin_rotates[link];
+    if (rotation == kSignedPermutation) {  // the general products below, by exact 0 and ±1: the same numbers
+      const int* from = m.origin_permutation + 3 * link;
+      const Real* sign = m.origin_sign + 3 * link;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) T.r[3 * i + j] = sign[j] * P.r[3 * i + from[j]];
       }
-      T.p[i] = P.r[3 * i] * o[9] + P.r[3 * i + 1] * o[10] + P.r[3 * i + 2] * o[11] + P.p[i];
+    } else {
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          T.r[3 * i + j] = rotation == kGeneral ? P.r[3 * i] * o[j] + P.r[3 * i + 1] * o[3 + j] + P.r[3 * i + 2] * o[6 + j] : P.r[3 * i + j];
+        }
+      }
     }
+    for (int i = 0; i < 3; ++i) T.p[i] = P.r[3 * i] * o[9] + P.r[3 * i + 1] * o[10] + P.r[3 * i + 2] * o[11] + P.p[i];
     const int kind = m.joint_kind[link];
     if (kind == kFixed) continue;
     const int index = m.active[link];  // into the state, or −1

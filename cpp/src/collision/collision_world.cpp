@@ -212,14 +212,16 @@ struct CollisionWorld::Impl {
 
   /// The robot, its balls and pairs and the obstacles as the batch culls read them.
   struct CullArrays {
-    std::vector<int> parent, joint_kind, active, origin_rotates, axis_index, ball_link, ball_shapes_begin, ball_shapes,
+    std::vector<int> parent, joint_kind, active, origin_rotates, origin_permutation, axis_index, ball_link, ball_shapes_begin, ball_shapes,
         shape_link, shape_is_box, obstacle_is_box, obstacle_box_aligned, pair_ball;
     std::vector<double> held;
-    std::vector<batch_cull::Real> origin, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core, shape_box,
+    std::vector<batch_cull::Real> origin, origin_sign, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core, shape_box,
         obstacle_capsule, obstacle_core, obstacle_box;
     /// How far from the origin the robot anywhere in its limits, and the obstacles, reach: the
     /// float lanes' rounding grows with it (batch_cull::float_margin).
     double robot_extent = 0, obstacle_extent = 0;
+    /// The most an origin's rotation entry moved when stored as a signed permutation's 0 or ±1.
+    double origin_snap = 0;
     batch_cull::Model model;
   } cull;
   batch_cull::Settle settle_kernel = batch_cull::fastest();
@@ -236,11 +238,40 @@ struct CollisionWorld::Impl {
     append(out, {c.a.x(), c.a.y(), c.a.z(), c.b.x(), c.b.y(), c.b.z(), c.radius, c.half_length});
   }
   static double capsule_extent(const detail::Capsule& c) { return std::max(c.a.norm(), c.b.norm()) + c.radius; }
+  /// When every entry of R is within 1e-9 of 0 or ±1 and the ±1 make a signed permutation (URDF's
+  /// rpy in quarter turns, whose cosines round to 6e-17, not 0): R ← that permutation (column j is
+  /// sign[j] times axis from[j]); returns the largest change of an entry. Otherwise −1, R as it was.
+  static double snap_to_signed_permutation(Eigen::Ref<Eigen::Matrix3d> R, int* from, double* sign) {
+    constexpr double kSnap = 1e-9;
+    Eigen::Matrix3d snapped = Eigen::Matrix3d::Zero();
+    double moved = 0;
+    for (int j = 0; j < 3; ++j) {
+      int ones = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double x = R(k, j), nearest = std::abs(x) > 0.5 ? std::copysign(1.0, x) : 0.0;
+        if (std::abs(x - nearest) > kSnap) return -1;
+        moved = std::max(moved, std::abs(x - nearest));
+        if (nearest != 0) {
+          ++ones;
+          from[j] = k;
+          sign[j] = nearest;
+          snapped(k, j) = nearest;
+        }
+      }
+      if (ones != 1) return -1;
+    }
+    if (std::abs(std::abs(snapped.determinant()) - 1.0) > 0.5) return -1;  // two columns on one axis
+    R = snapped;
+    return moved;
+  }
 
   /// The culls' margins for the current robot and obstacles.
   void set_cull_margins() {
     auto& m = cull.model;
-    const double margin = batch_cull::float_margin(std::max(cull.robot_extent, cull.obstacle_extent), m.num_links, detail::kCullMargin);
+    const double extent = std::max(cull.robot_extent, cull.obstacle_extent);
+    // A rotation off by at most `snap` per entry moves a point at distance r by at most 3 · snap · r;
+    // through every link of a chain, at most links times that.
+    const double margin = batch_cull::float_margin(extent, m.num_links, detail::kCullMargin) + 3.0 * m.num_links * cull.origin_snap * extent;
     m.margin = static_cast<batch_cull::Real>(margin);
     m.proof_margin = static_cast<batch_cull::Real>(detail::kProofMargin + margin);
   }
@@ -256,7 +287,9 @@ struct CollisionWorld::Impl {
         c.active.push_back(-1);
         c.held.push_back(0);
         append_pose(c.origin, Eigen::Isometry3d::Identity());
-        c.origin_rotates.push_back(0);
+        c.origin_rotates.push_back(batch_cull::kIdentity);
+        append(c.origin_sign, {1, 1, 1});
+        c.origin_permutation.insert(c.origin_permutation.end(), {0, 1, 2});
         c.axis_index.push_back(-1);
         c.axis_sign.push_back(1);
         append(c.axis, {0, 0, 1});
@@ -274,8 +307,18 @@ struct CollisionWorld::Impl {
       }
       c.active.push_back(joint.active_index);
       c.held.push_back(joint.held_position);
-      append_pose(c.origin, joint.T_parent_joint);
-      c.origin_rotates.push_back(joint.origin_rotates ? 1 : 0);
+      Eigen::Isometry3d origin = joint.T_parent_joint;
+      int permutation[3] = {0, 1, 2};
+      double sign[3] = {1, 1, 1};
+      int rotation = joint.origin_rotates ? batch_cull::kGeneral : batch_cull::kIdentity;
+      if (const double snap = snap_to_signed_permutation(origin.linear(), permutation, sign); joint.origin_rotates && snap >= 0) {
+        rotation = batch_cull::kSignedPermutation;
+        c.origin_snap = std::max(c.origin_snap, snap);
+      }
+      append_pose(c.origin, origin);
+      c.origin_rotates.push_back(rotation);
+      append(c.origin_sign, {sign[0], sign[1], sign[2]});
+      c.origin_permutation.insert(c.origin_permutation.end(), permutation, permutation + 3);
       c.axis_index.push_back(joint.axis_index);
       c.axis_sign.push_back(static_cast<batch_cull::Real>(joint.axis_sign));
       append(c.axis, {joint.axis.x(), joint.axis.y(), joint.axis.z()});
@@ -319,6 +362,8 @@ struct CollisionWorld::Impl {
     m.held = c.held.data();
     m.origin = c.origin.data();
     m.origin_rotates = c.origin_rotates.data();
+    m.origin_permutation = c.origin_permutation.data();
+    m.origin_sign = c.origin_sign.data();
     m.axis_index = c.axis_index.data();
     m.axis_sign = c.axis_sign.data();
     m.axis = c.axis.data();
