@@ -56,7 +56,9 @@ struct Model {
   /// origin_permutation[3 · link + j].
   const int* origin_permutation = nullptr;
   const Real* origin_sign = nullptr;
-  const int* axis_index = nullptr;      ///< kRevoluteAboutCoordinateAxis: 0, 1, 2 for x, y, z
+  /// kRevoluteAboutCoordinateAxis, about axis i (0, 1, 2: x, y, z): the other two, (i + 1) % 3 and
+  /// (i + 2) % 3, 2 per link.
+  const int* axis_others = nullptr;
   const Real* axis_sign = nullptr;    ///< kRevoluteAboutCoordinateAxis: ±1
   const Real* axis = nullptr;         ///< 3 per link: the unit axis in the joint frame
   /// A ball per link with shapes, around all of them (centre in the link frame).

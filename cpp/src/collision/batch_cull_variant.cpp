@@ -46,7 +46,12 @@ bool all(Mask m) { return bits(m) == (1u << kLanes) - 1; }
 V min(V a, V b) { return a < b ? a : b; }
 V max(V a, V b) { return a > b ? a : b; }
 V clamp01(V x) { return min(max(x, splat(0.0)), splat(1.0)); }
-V abs(V x) { return x < 0 ? -x : x; }
+/// |x| by clearing the sign bits: one instruction where x < 0 ? −x : x took three (it differs only
+/// in giving +0 for −0).
+V abs(V x) {
+  using Bits = decltype(x < x);
+  return reinterpret_cast<V>(reinterpret_cast<Bits>(x) & ~(Bits{} + static_cast<int>(0x80000000u)));
+}
 
 struct Point {
   V x[3];
@@ -135,7 +140,7 @@ void forward_kinematics(const Model& m, const V* q_of, const V* sin_q, const V* 
     if (kind == kRevoluteAboutCoordinateAxis) {
       // Rotate the two other columns in place.
       s *= m.axis_sign[link];
-      const int a = (m.axis_index[link] + 1) % 3, b = (m.axis_index[link] + 2) % 3;
+      const int a = m.axis_others[2 * link], b = m.axis_others[2 * link + 1];
       for (int i = 0; i < 3; ++i) {
         const V col_a = T.r[3 * i + a], col_b = T.r[3 * i + b];
         T.r[3 * i + a] = c * col_a + s * col_b;

@@ -212,7 +212,7 @@ struct CollisionWorld::Impl {
 
   /// The robot, its balls and pairs and the obstacles as the batch culls read them.
   struct CullArrays {
-    std::vector<int> parent, joint_kind, active, origin_rotates, origin_permutation, axis_index, ball_link, ball_shapes_begin, ball_shapes,
+    std::vector<int> parent, joint_kind, active, origin_rotates, origin_permutation, axis_others, ball_link, ball_shapes_begin, ball_shapes,
         shape_link, shape_is_box, obstacle_is_box, obstacle_box_aligned, pair_ball;
     std::vector<double> held;
     std::vector<batch_cull::Real> origin, origin_sign, axis_sign, axis, ball_centre, ball_radius, shape_capsule, shape_core, shape_box,
@@ -290,7 +290,7 @@ struct CollisionWorld::Impl {
         c.origin_rotates.push_back(batch_cull::kIdentity);
         append(c.origin_sign, {1, 1, 1});
         c.origin_permutation.insert(c.origin_permutation.end(), {0, 1, 2});
-        c.axis_index.push_back(-1);
+        c.axis_others.insert(c.axis_others.end(), {1, 2});
         c.axis_sign.push_back(1);
         append(c.axis, {0, 0, 1});
         continue;
@@ -319,7 +319,7 @@ struct CollisionWorld::Impl {
       c.origin_rotates.push_back(rotation);
       append(c.origin_sign, {sign[0], sign[1], sign[2]});
       c.origin_permutation.insert(c.origin_permutation.end(), permutation, permutation + 3);
-      c.axis_index.push_back(joint.axis_index);
+      c.axis_others.insert(c.axis_others.end(), {(joint.axis_index + 1) % 3, (joint.axis_index + 2) % 3});
       c.axis_sign.push_back(static_cast<batch_cull::Real>(joint.axis_sign));
       append(c.axis, {joint.axis.x(), joint.axis.y(), joint.axis.z()});
       // Each link is at most its joint's offset (and slide) farther out than its parent.
@@ -363,8 +363,8 @@ struct CollisionWorld::Impl {
     m.origin = c.origin.data();
     m.origin_rotates = c.origin_rotates.data();
     m.origin_permutation = c.origin_permutation.data();
+    m.axis_others = c.axis_others.data();
     m.origin_sign = c.origin_sign.data();
-    m.axis_index = c.axis_index.data();
     m.axis_sign = c.axis_sign.data();
     m.axis = c.axis.data();
     m.num_balls = static_cast<int>(link_balls.size());
