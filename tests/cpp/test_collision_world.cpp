@@ -378,7 +378,9 @@ TEST(BoundingVolumes, PandaAgreesWithFcl) {
 
 // A robot with every kind of joint the batch culls' kinematics distinguish — about a tilted axis,
 // about a coordinate axis with a turned origin, sliding, continuous, one held outside the chain,
-// one fixed — and spheres, cylinders and a box, among obstacles, its base `base` from the origin.
+// one fixed, one whose origin is a quarter turn (5e-10 off, which the culls store as the
+// exact signed permutation, with that in their margin) — and spheres, cylinders and a box, among
+// obstacles, its base `base` from the origin.
 namespace {
 std::unique_ptr<CollisionWorld> every_kind_of_joint(bool bounding_volumes, const Eigen::Vector3d& base) {
   const std::string urdf = R"(<robot name="kinds">
@@ -402,7 +404,7 @@ std::unique_ptr<CollisionWorld> every_kind_of_joint(bool bounding_volumes, const
       <axis xyz="1 0 0"/><limit lower="-0.1" upper="0.2" effort="1" velocity="1"/></joint>
     <joint name="spin" type="continuous"><parent link="c"/><child link="d"/><origin xyz="0.05 0 0" rpy="0 0 0.5"/>
       <axis xyz="0 0 1"/></joint>
-    <joint name="wrist" type="revolute"><parent link="d"/><child link="e"/><origin xyz="0 0.3 0"/>
+    <joint name="wrist" type="revolute"><parent link="d"/><child link="e"/><origin xyz="0 0.3 0" rpy="0 0 1.5707963272948966"/>
       <axis xyz="1 0 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
     <joint name="tip" type="fixed"><parent link="e"/><child link="f"/><origin xyz="0.05 0 0" rpy="0.2 0 0"/></joint>
     <joint name="held" type="revolute"><parent link="a"/><child link="side"/><origin xyz="0.1 0 0.1"/>
