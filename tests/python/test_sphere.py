@@ -53,13 +53,16 @@ def test_resume_after_kill_equals_an_uninterrupted_run(quick_run: Path, tmp_path
     process = subprocess.Popen([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(out)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while not (out / "iteration_000" / "metrics.json").exists():
+    # The loop records the wall time last, after the iteration's metrics and results: waiting for
+    # the metrics alone, a kill on a busy machine could land before it.
+    while not (out / "wall_time.json").exists():
         assert process.poll() is None, "the run ended before it could be killed"
         assert time.time() < deadline
         time.sleep(0.02)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     assert not (out / "iteration_001").exists(), "killed too late to test resuming"
+    assert (out / "iteration_000" / "metrics.json").is_file()
     spent = json.loads((out / "wall_time.json").read_text())["seconds"]  # recorded after iteration 0
     run_cli("sphere", "--quick", "--out", str(out), "--resume")
     summary = json.loads((out / "results.json").read_text())
