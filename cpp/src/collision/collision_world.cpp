@@ -311,9 +311,11 @@ struct CollisionWorld::Impl {
       int permutation[3] = {0, 1, 2};
       double sign[3] = {1, 1, 1};
       int rotation = joint.origin_rotates ? batch_cull::kGeneral : batch_cull::kIdentity;
-      if (const double snap = snap_to_signed_permutation(origin.linear(), permutation, sign); joint.origin_rotates && snap >= 0) {
-        rotation = batch_cull::kSignedPermutation;
-        c.origin_snap = std::max(c.origin_snap, snap);
+      if (joint.origin_rotates) {
+        if (const double snap = snap_to_signed_permutation(origin.linear(), permutation, sign); snap >= 0) {
+          rotation = batch_cull::kSignedPermutation;
+          c.origin_snap = std::max(c.origin_snap, snap);
+        }
       }
       append_pose(c.origin, origin);
       c.origin_rotates.push_back(rotation);

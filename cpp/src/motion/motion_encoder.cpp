@@ -179,10 +179,10 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
   int shared = 0;  // leading nodes the same as the previous prefix's, bit for bit
   if (previous.encoder == id_) {
     const int before = static_cast<int>(previous.node_row.size());
-    const auto bytes_of = [](int count, int width) { return static_cast<std::size_t>(count) * static_cast<std::size_t>(width) * sizeof(double); };
+    const std::size_t state_bytes = static_cast<std::size_t>(dof) * sizeof(double), point_bytes = static_cast<std::size_t>(stride) * sizeof(double);
     while (shared < std::min(n, before) &&
-           std::memcmp(states + static_cast<std::ptrdiff_t>(shared) * dof, previous.states.data() + static_cast<std::ptrdiff_t>(shared) * dof, bytes_of(1, dof)) == 0 &&
-           std::memcmp(node_points + static_cast<std::ptrdiff_t>(shared) * stride, previous.points.data() + static_cast<std::ptrdiff_t>(shared) * stride, bytes_of(1, stride)) == 0) {
+           std::memcmp(states + static_cast<std::ptrdiff_t>(shared) * dof, previous.states.data() + static_cast<std::ptrdiff_t>(shared) * dof, state_bytes) == 0 &&
+           std::memcmp(node_points + static_cast<std::ptrdiff_t>(shared) * stride, previous.points.data() + static_cast<std::ptrdiff_t>(shared) * stride, point_bytes) == 0) {
       ++shared;
     }
   }

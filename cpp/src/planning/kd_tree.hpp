@@ -32,13 +32,12 @@ class KdTree {
   void build(const std::vector<double>& states, int dof, std::size_t count) {
     dof_ = dof;
     count_ = count;
-    states_ = &states;
     nodes_.clear();
     blocks_.clear();
     lane_node_.clear();
     order_.resize(count);
     for (std::size_t i = 0; i < count; ++i) order_[i] = static_cast<std::uint32_t>(i);
-    if (count > 0) split(0, count);
+    if (count > 0) split(states, 0, count);
     squared_.resize(kLeafBlocks * kLanes);
     offsets_.resize(static_cast<std::size_t>(dof));
   }
@@ -86,10 +85,11 @@ class KdTree {
     std::uint32_t a, b;
   };
 
-  double coordinate(std::uint32_t node, int dim) const { return (*states_)[node * static_cast<std::size_t>(dof_) + static_cast<std::size_t>(dim)]; }
-
   /// Builds the subtree of order_[begin … end) and returns its node.
-  std::uint32_t split(std::size_t begin, std::size_t end) {
+  std::uint32_t split(const std::vector<double>& states, std::size_t begin, std::size_t end) {
+    const auto coordinate = [&](std::uint32_t node, int dim) {
+      return states[node * static_cast<std::size_t>(dof_) + static_cast<std::size_t>(dim)];
+    };
     const auto id = static_cast<std::uint32_t>(nodes_.size());
     nodes_.push_back({});
     const std::size_t n = end - begin;
@@ -127,8 +127,8 @@ class KdTree {
     std::nth_element(order_.begin() + static_cast<std::ptrdiff_t>(begin), middle, order_.begin() + static_cast<std::ptrdiff_t>(end),
                      [&](std::uint32_t x, std::uint32_t y) { return coordinate(x, dim) < coordinate(y, dim); });
     const double cut = coordinate(*middle, dim);
-    const std::uint32_t left = split(begin, begin + half);
-    const std::uint32_t right = split(begin + half, end);
+    const std::uint32_t left = split(states, begin, begin + half);
+    const std::uint32_t right = split(states, begin + half, end);
     nodes_[id] = {cut, dim, left, right};
     return id;
   }
@@ -172,7 +172,6 @@ class KdTree {
 
   int dof_ = 0;
   std::size_t count_ = 0;
-  const std::vector<double>* states_ = nullptr;
   std::vector<Node> nodes_;
   std::vector<double> blocks_;            ///< the leaves' blocks, dof × kLanes doubles each, dimension-major
   std::vector<std::uint32_t> lane_node_;  ///< the node in each lane of each block
