@@ -14,7 +14,9 @@ where it has them the same range (0.5) and goal bias (0.05):
 - ompl_rrtstar (OMPL's k-nearest rule, k_rrt = 2^(d+1)·e·(1 + 1/d)), ompl_bitstar (BIT*, OMPL's
   defaults), ompl_rrtconnect (a first solution, then OMPL's PathSimplifier for the rest of the budget).
 
-Figures: iterations per second; the best path length after 0.1, 0.5, 1 and 10 s (medians over queries
+Figures: iterations per second, and advplan's again over only as many iterations as OMPL's RRTstar
+ran in the budget (at equal tree size: advplan's iterations slow as its tree grows, and in the budget
+it grows a larger one); the best path length after 0.1, 0.5, 1 and 10 s (medians over queries
 × seeds; a run without a solution by then counts as infinite); time_to_within_5pct_s, the time a run
 first comes within 5 % of the best cost any planner found for that query in 10 s (median over runs,
 inf when more than half never do). Cost-vs-time curves → benchmarks/results/planners.png.
@@ -89,6 +91,12 @@ def time_to_reach(history: np.ndarray, cost: float) -> float:
     return float(reached[0, 1]) if len(reached) else float("inf")
 
 
+def shared_settings(budget: float, resolution: float, seed: int, iterations: int = 10**9) -> advplan.RrtStarSettings:
+    """What every planner gets: the budget, range, goal bias and checking resolution."""
+    return advplan.RrtStarSettings(max_iterations=iterations, max_time_s=budget, range=0.5, goal_bias=0.05,
+                                   resolution=resolution, seed=seed)
+
+
 def run(planner: str, problem: advplan.PlanningProblem, settings: advplan.RrtStarSettings) -> dict:
     ompl, overrides = PLANNERS[planner]
     for key, value in overrides.items():
@@ -132,14 +140,23 @@ def main() -> None:
         resolution = 0.02
         for q, problem in enumerate(queries(world, args.queries, resolution, seed=7)):
             for seed in range(args.seeds):
+                of_seed = {}
                 for planner in PLANNERS:
-                    settings = advplan.RrtStarSettings(max_iterations=10**9, max_time_s=args.budget, range=0.5,
-                                                       goal_bias=0.05, resolution=resolution, seed=seed + 1)
-                    row = run(planner, problem, settings)
-                    rows.append({"scene": scene, "query": q, "seed": seed + 1, **row})
+                    row = {"scene": scene, "query": q, "seed": seed + 1,
+                           **run(planner, problem, shared_settings(args.budget, resolution, seed + 1))}
+                    of_seed[planner] = row
+                    rows.append(row)
                     print(f"{scene:9s} q{q} seed {seed + 1} {planner:18s} {row['iterations_per_s']:9,.0f} it/s  "
                           + "  ".join(f"{t:g}s: {row[f'cost_at_{t}s']:.3f}" for t in checkpoints)
                           + f"  final {row['final_cost']:.3f}", flush=True)
+                # advplan again for only as many iterations as OMPL's RRTstar ran in its budget (or as many
+                # as it reaches in the budget): the rate at equal tree size, apart from the larger tree, with
+                # slower iterations, advplan grows in the budget. Its plan is the full run's first part.
+                iterations = of_seed["ompl_rrtstar"]["iterations"]
+                stats = advplan.RrtStar(shared_settings(args.budget, resolution, seed + 1, iterations)).solve(problem).stats
+                of_seed["advplan"]["iterations_per_s_at_rrtstar_iterations"] = stats.iterations / stats.time_s
+                print(f"{scene:9s} q{q} seed {seed + 1} {'advplan':18s} {stats.iterations / stats.time_s:9,.0f} it/s "
+                      f"over RRTstar's {stats.iterations:,} iterations", flush=True)
         # The reference per query: the best cost any planner found.
         best = {q: min(r["final_cost"] for r in rows if r["scene"] == scene and r["query"] == q)
                 for q in range(args.queries)}
@@ -161,6 +178,10 @@ def main() -> None:
         ours = {p: median(of(p, "cost_at_1.0s")) for p in PLANNERS}
         for p in ("advplan", "advplan_shortcut"):
             summary[f"{scene}_iterations_per_s_ratio_vs_ompl_{p}"] = round(ips[p] / ips["ompl_rrtstar"], 2)
+            if p == "advplan":
+                equal = median(of(p, "iterations_per_s_at_rrtstar_iterations"))
+                summary[f"{scene}_iterations_per_s_at_rrtstar_iterations_{p}"] = round(equal)
+                summary[f"{scene}_iterations_per_s_ratio_vs_ompl_at_equal_iterations_{p}"] = round(equal / ips["ompl_rrtstar"], 2)
             for other in ("ompl_rrtstar", "ompl_bitstar", "ompl_rrtconnect"):
                 ratio = ours[p] / ours[other] if np.isfinite(ours[other]) else float("nan")
                 summary[f"{scene}_cost_ratio_vs_{other.removeprefix('ompl_')}_at_1s_{p}"] = rounded(ratio)
