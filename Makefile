@@ -54,7 +54,7 @@ notebooks: setup
 
 test: setup
 	@tools/ensure-system-deps.sh browser
-	$(PY) -m ruff check python tests benchmarks
+	$(PY) -m ruff check python tests benchmarks notebooks tools
 	cmake --build $(BUILD_DIR) --parallel
 	ctest --test-dir $(BUILD_DIR) --output-on-failure
 	$(PY) -m pytest -q
