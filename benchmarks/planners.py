@@ -9,6 +9,8 @@ where it has them the same range (0.5) and goal bias (0.05):
 
 - advplan: RrtStar with its defaults (a shrinking connection radius, informed sampling);
 - advplan_shortcut: the same, then 200 shortcut attempts on the best path (outside the budget, timed);
+- advplan_connect_first: the same with connect_first (RRT-Connect's first solution planted in the
+  RRT* tree, which then improves on it);
 - advplan_range_rule: the neighbour rule advplan had before (neighbours within `range`, at most 64) and
   uniform sampling, to show what the new rule and informed sampling change (goal_connect stays on);
 - ompl_rrtstar (OMPL's k-nearest rule, k_rrt = 2^(d+1)·e·(1 + 1/d)), ompl_bitstar (BIT*, OMPL's
@@ -43,11 +45,13 @@ PLANNERS: dict[str, tuple[str | None, dict]] = {
     "advplan_shortcut": (None, {"shortcut_attempts": 200}),
     "advplan_range_rule": (None, {"neighbour_rule": "fixed_radius", "neighbour_radius": 0.5, "max_neighbours": 64,
                                   "k_rrt": 1.1 * math.e * (1 + 1 / 7), "informed_sampling": False}),
+    "advplan_connect_first": (None, {"connect_first": True}),
     "ompl_rrtstar": ("rrtstar", {}),
     "ompl_bitstar": ("bitstar", {}),
     "ompl_rrtconnect": ("rrtconnect", {}),
 }
 COLOURS = {"advplan": "tab:blue", "advplan_shortcut": "tab:cyan", "advplan_range_rule": "tab:gray",
+           "advplan_connect_first": "tab:purple",
            "ompl_rrtstar": "tab:orange", "ompl_bitstar": "tab:red", "ompl_rrtconnect": "tab:green"}
 
 
@@ -176,7 +180,7 @@ def main() -> None:
                 summary[f"{scene}_solved_at_{t:g}s_{p}"] = round(float(np.mean(np.isfinite(of(p, f"cost_at_{t}s")))), 3)
             summary[f"{scene}_time_to_within_5pct_s_{p}"] = rounded(median(of(p, "time_to_within_5pct_s")), 3)
         ours = {p: median(of(p, "cost_at_1.0s")) for p in PLANNERS}
-        for p in ("advplan", "advplan_shortcut"):
+        for p in ("advplan", "advplan_shortcut", "advplan_connect_first"):
             summary[f"{scene}_iterations_per_s_ratio_vs_ompl_{p}"] = round(ips[p] / ips["ompl_rrtstar"], 2)
             if p == "advplan":
                 equal = median(of(p, "iterations_per_s_at_rrtstar_iterations"))

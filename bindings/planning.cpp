@@ -148,6 +148,9 @@ the GIL and copies, so plans with it run one at a time whatever the thread count
       .def_readwrite("goal_connect", &RrtStarSettings::goal_connect,
                      "Steer toward a goal sample over the following iterations until reached or blocked (RRT-Connect's "
                      "greedy extension); off: one step per goal sample.")
+      .def_readwrite("connect_first", &RrtStarSettings::connect_first,
+                     "Find a first solution with RRT-Connect (a tree from the start, one from the goals) and plant its "
+                     "path in the RRT* tree before RRT* starts; its iterations and time count toward the budget.")
       .def_readwrite("shortcut_attempts", &RrtStarSettings::shortcut_attempts,
                      "Random shortcuts of the best path tried after the search, kept where the objective goes down.")
       .def_readwrite("rewire", &RrtStarSettings::rewire)

@@ -326,6 +326,38 @@ def test_goal_connect_reaches_the_goal_in_fewer_iterations() -> None:
     assert iterations[True] * 3 < iterations[False], iterations
 
 
+@pytest.mark.parametrize("kind", ["additive", "path_dependent"])
+def test_connect_first_plants_a_first_solution_that_rrt_star_improves(maze, kind: str) -> None:
+    """connect_first: RRT-Connect's two trees meet within a few iterations where the one tree needs
+    many; the path is planted under the root, the tree stays consistent (checked every 25
+    iterations), RRT* improves the path, and the reported cost is a fresh evaluation's."""
+    world, start, goal = maze
+    cost = advplan.JointPathLength(2) if kind == "additive" else advplan.PythonCost(squared_length, "squared_length")
+    problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+    results = {}
+    for connect in (False, True):
+        settings = advplan.RrtStarSettings(max_iterations=1500, range=1.0, resolution=0.05, seed=5, check_tree_every=25,
+                                           connect_first=connect)
+        results[connect] = advplan.RrtStar(settings).solve(problem)
+        check_path(world, problem, results[connect], 0.05)
+    planted, plain = results[True], results[False]
+    assert planted.cost_history[0, 0] * 3 < plain.cost_history[0, 0], (planted.cost_history[0], plain.cost_history[0])
+    assert planted.cost_history[-1, 2] < planted.cost_history[0, 2] and np.all(np.diff(planted.cost_history[:, 2]) <= 0)
+    assert planted.cost == pytest.approx(cost.evaluate_path(planted.path), rel=1e-9)
+    again = advplan.RrtStar(settings).solve(problem)
+    np.testing.assert_array_equal(again.path, planted.path)
+
+
+def test_connect_first_spends_the_budget_it_is_given(maze) -> None:
+    """RRT-Connect's iterations are the plan's: two of them cannot cross the maze, and the plan stops
+    there without a solution."""
+    world, start, goal = maze
+    settings = advplan.RrtStarSettings(max_iterations=2, range=1.0, resolution=0.05, seed=5, connect_first=True)
+    result = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goal))
+    assert result.status == advplan.PlanStatus.iteration_limit and result.stats.iterations == 2
+    assert result.stats.nodes == 1 and result.stats.motion_checks > 0
+
+
 def test_goal_costs_weigh_which_goal_is_reached(maze) -> None:
     """Two goals of the maze: the planner goes to the nearer one, unless its terminal cost outweighs
     the detour; the reported cost is the path's plus the goal's; bad goal costs are refused by name."""

@@ -163,6 +163,11 @@ class Solver {
   // The steps of the search, in the order run() takes them.
   /// Checks the start and goals, plants the root; false when the start or every goal is invalid.
   bool plant_root();
+  /// connect_first: RRT-Connect from the start and the goals until its trees meet or the budget runs
+  /// out; the path found becomes a chain of nodes under the root.
+  void connect_first();
+  /// The path root → … → a goal (each step a checked motion of at most `range`) added under the root.
+  void plant(const std::vector<const double*>& chain);
   /// Samples, steers from the nearest node up to `range` and checks that motion: q_new_ and near_,
   /// or false when the step is void or collides.
   bool extend();
@@ -941,6 +946,118 @@ void Solver::shortcut() {
   }
 }
 
+/// One of connect_first's trees: its nodes (a root per start or goal), their parents, and a search
+/// for the nearest of them.
+struct ConnectTree {
+  explicit ConnectTree(int dof) : dof(dof), nn(states, dof) {}
+  ConnectTree(const ConnectTree&) = delete;  // nn refers to this tree's own states
+  ConnectTree& operator=(const ConnectTree&) = delete;
+  int dof;
+  std::vector<double> states;
+  std::vector<int> parent;
+  detail::NearestNeighbors nn;
+
+  const double* state(int n) const { return states.data() + static_cast<std::size_t>(n) * dof; }
+  Eigen::Map<const Eigen::VectorXd> q(int n) const { return {state(n), dof}; }
+  int add(const double* q_new, int parent_node) {
+    states.insert(states.end(), q_new, q_new + dof);
+    parent.push_back(parent_node);
+    nn.add(parent.size() - 1);
+    return static_cast<int>(parent.size()) - 1;
+  }
+};
+
+void Solver::connect_first() {
+  auto& stats = result_.stats;
+  ConnectTree from_start(dof_), from_goals(dof_);
+  from_start.add(p_.start.data(), -1);
+  for (Eigen::Index g = 0; g < goals_.rows(); ++g) from_goals.add(goals_.row(g).data(), -1);
+  // One step from `tree` toward `target`, of at most `range`: the node it ends at (new, or the nearest
+  // when that is the target), or −1 when the motion collides.
+  struct Step {
+    int node;
+    bool added, arrived;
+  };
+  Eigen::VectorXd q_step(dof_);
+  const auto step_toward = [&](ConnectTree& tree, const Eigen::VectorXd& target) -> Step {
+    std::size_t near;
+    {
+      ScopedTimer timer(stats.time_nearest_s);
+      near = tree.nn.nearest(target.data());
+    }
+    const auto q_near = tree.q(static_cast<int>(near));
+    const double distance = (target - q_near).norm();
+    if (distance < 1e-12) return {static_cast<int>(near), false, true};
+    const bool arrived = distance <= s_.range;
+    q_step = arrived ? target : Eigen::VectorXd(q_near + (target - q_near) * (s_.range / distance));
+    if (!motion_valid(q_near, q_step)) return {-1, false, false};
+    return {tree.add(q_step.data(), static_cast<int>(near)), true, arrived};
+  };
+  ConnectTree* grown = &from_start;  // the tree that takes the sample; the other connects to it
+  ConnectTree* other = &from_goals;
+  Eigen::VectorXd target(dof_);
+  while (stats.iterations < s_.max_iterations && seconds_since(start_time_) < s_.max_time_s) {
+    ++stats.iterations;
+    for (int i = 0; i < dof_; ++i) {
+      target[i] = robot_.lower_limits()[i] + uniform01() * (robot_.upper_limits()[i] - robot_.lower_limits()[i]);
+    }
+    const Step extended = step_toward(*grown, target);
+    if (extended.added) {
+      target = grown->q(extended.node);
+      Step connected;
+      do {
+        connected = step_toward(*other, target);
+      } while (connected.node >= 0 && !connected.arrived);
+      if (connected.node >= 0) {
+        const int at_start = grown == &from_start ? extended.node : connected.node;
+        const int at_goal = grown == &from_start ? connected.node : extended.node;  // the same state as at_start
+        std::vector<const double*> chain;  // after the root, in path order
+        for (int n = at_start; from_start.parent[n] >= 0; n = from_start.parent[n]) chain.push_back(from_start.state(n));
+        std::reverse(chain.begin(), chain.end());
+        for (int n = from_goals.parent[at_goal]; n >= 0; n = from_goals.parent[n]) chain.push_back(from_goals.state(n));
+        plant(chain);
+        return;
+      }
+    }
+    std::swap(grown, other);
+  }
+}
+
+void Solver::plant(const std::vector<const double*>& chain) {
+  std::vector<int> planted;
+  int previous = 0;
+  for (const double* q : chain) {
+    {
+      ScopedTimer timer(result_.stats.time_features_s);
+      cost_->compute_features(q, feature_new_.data());
+    }
+    const double cost = additive_ ? tree_.cost[previous] + edge(previous, q, feature_new_.data())
+                                  : std::numeric_limits<double>::quiet_NaN();  // scored below, with the others
+    const int node = tree_.add(q, feature_new_.data(), previous, cost);
+    if (prefix_bound_ > 0) {
+      double sum = 0.0;
+      for (int j = 0; j < dof_; ++j) sum += (q[j] - tree_.state(previous)[j]) * (q[j] - tree_.state(previous)[j]);
+      tree_.length.push_back(tree_.length[previous] + std::sqrt(sum));
+    }
+    goal_of_node_.push_back(-1);
+    {
+      ScopedTimer timer(result_.stats.time_nearest_s);
+      nn_.add(static_cast<std::size_t>(node));
+    }
+    planted.push_back(node);
+    previous = node;
+  }
+  if (!additive_) {
+    batch_.clear();
+    for (const int node : planted) push_prefix(node, nullptr, nullptr);
+    evaluate_batch(scores_);
+    for (std::size_t j = 0; j < planted.size(); ++j) tree_.cost[planted[j]] = scores_[j];
+  }
+  for (const int node : planted) note_if_goal(node);
+  result_.stats.nodes = tree_.size();
+  update_best(seconds_since(start_time_));
+}
+
 PlanResult Solver::run() {
   start_time_ = Clock::now();
   auto& stats = result_.stats;
@@ -948,9 +1065,14 @@ PlanResult Solver::run() {
     stats.time_s = seconds_since(start_time_);
     return result_;
   }
+  bool searching = true;
+  if (s_.connect_first && result_.status != PlanStatus::Exact) {
+    connect_first();
+    searching = !(s_.stop_at_first_solution && result_.status == PlanStatus::Exact);
+  }
   double elapsed = 0.0;
   bool out_of_time = false;
-  while (stats.iterations < s_.max_iterations) {
+  while (searching && stats.iterations < s_.max_iterations) {
     elapsed = seconds_since(start_time_);
     if (elapsed >= s_.max_time_s) {
       out_of_time = true;

@@ -62,6 +62,11 @@ struct RrtStarSettings {
   /// normal insertion, until the goal is reached or a step collides (RRT-Connect's greedy extension,
   /// inside one tree). Off: each goal sample gives one step, as in plain RRT*.
   bool goal_connect = true;
+  /// Before RRT*, find a first solution as RRT-Connect does — a tree from the start and one from the
+  /// goals, each new node of one greedily connected to by the other, in turns — and plant its path in
+  /// the RRT* tree, which then improves on it. Its iterations count toward max_iterations (each one
+  /// sample) and its time toward max_time_s; no connection in the budget leaves the RRT* tree the root.
+  bool connect_first = false;
   bool rewire = true;
   double resolution = 0.01;        ///< motion checking step (joint-space norm)
   std::uint64_t seed = 1;
