@@ -82,6 +82,13 @@ void validate(const RrtStarSettings& s) {
   if (!std::isfinite(s.resolution) || s.resolution <= 0) fail("resolution must be positive and finite, got " + std::to_string(s.resolution));
 }
 
+/// ‖a − b‖² summed in index order, as the neighbour search and JointPathLength sum it.
+double squared_distance(const double* a, const double* b, int dof) {
+  double sum = 0.0;
+  for (int j = 0; j < dof; ++j) sum += (a[j] - b[j]) * (a[j] - b[j]);
+  return sum;
+}
+
 /// The search tree and everything the planner caches per node.
 struct Tree {
   int dof;
@@ -207,6 +214,11 @@ class Solver {
 
   double uniform01() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
   void sample(Eigen::VectorXd& out);
+  /// A sample uniform within the joint limits.
+  void sample_uniform(Eigen::VectorXd& out);
+  /// Adds a node and what the planner keeps per node (its root → node joint length `length` when
+  /// prefixes are bounded, goal membership, the nearest-neighbour search); returns it.
+  int add_node(const double* state, const double* feature, int parent, double cost, double length);
   /// Whether the motion from a valid state to `to` is valid; `to` is checked unless it is known
   /// valid (a tree node, or q_new_ once extend() has checked it).
   bool motion_valid(const Eigen::Ref<const Eigen::VectorXd>& from, const Eigen::Ref<const Eigen::VectorXd>& to,
@@ -338,9 +350,26 @@ void Solver::sample(Eigen::VectorXd& out) {
       return;
     }
   }
+  sample_uniform(out);
+}
+
+void Solver::sample_uniform(Eigen::VectorXd& out) {
   for (int i = 0; i < dof_; ++i) {
     out[i] = robot_.lower_limits()[i] + uniform01() * (robot_.upper_limits()[i] - robot_.lower_limits()[i]);
   }
+}
+
+int Solver::add_node(const double* state, const double* feature, int parent, double cost, double length) {
+  const int node = tree_.add(state, feature, parent, cost);
+  if (prefix_bound_ > 0) tree_.length.push_back(length);
+  goal_of_node_.push_back(-1);
+  {
+    ScopedTimer timer(result_.stats.time_nearest_s);
+    nn_.add(static_cast<std::size_t>(node));
+  }
+  result_.stats.nodes = tree_.size();
+  note_if_goal(node);
+  return node;
 }
 
 void Solver::push_prefix(int node, const double* extra_state, const double* extra_feature) {
@@ -546,11 +575,7 @@ bool Solver::plant_root() {
     evaluate_batch(out);
     root_cost = out[0];
   }
-  tree_.add(p_.start.data(), feature_new_.data(), -1, root_cost);
-  if (prefix_bound_ > 0) tree_.length.push_back(0.0);
-  goal_of_node_.push_back(-1);
-  nn_.add(0);
-  note_if_goal(0);  // a start already in the goal set is a solution
+  add_node(p_.start.data(), feature_new_.data(), -1, root_cost, 0.0);  // a start in the goal set is a solution
   update_best(0.0);
   return true;
 }
@@ -595,10 +620,7 @@ int Solver::choose_parent() {
     const std::size_t searched = std::min(squared.size(), k);
     for (std::size_t i = 0; i < searched; ++i) distance_[i] = std::sqrt(squared[i]);
     for (std::size_t i = searched; i < k; ++i) {
-      double sum = 0.0;
-      const double* q = tree_.state(static_cast<int>(neighbours_[i]));
-      for (int j = 0; j < dof_; ++j) sum += (q_new_[j] - q[j]) * (q_new_[j] - q[j]);
-      distance_[i] = std::sqrt(sum);
+      distance_[i] = std::sqrt(squared_distance(q_new_.data(), tree_.state(static_cast<int>(neighbours_[i])), dof_));
     }
   }
   int parent_slot = -1;
@@ -670,16 +692,8 @@ int Solver::choose_parent() {
   }
   assert(parent_slot >= 0);  // the nearest node's motion was checked in extend()
   const int parent = static_cast<int>(neighbours_[parent_slot]);
-  const int node = tree_.add(q_new_.data(), feature_new_.data(), parent, candidate_cost_[parent_slot]);
-  if (prefix_bound_ > 0) tree_.length.push_back(tree_.length[parent] + distance_[parent_slot]);
-  goal_of_node_.push_back(-1);
-  {
-    ScopedTimer timer(result_.stats.time_nearest_s);
-    nn_.add(static_cast<std::size_t>(node));
-  }
-  result_.stats.nodes = tree_.size();
-  note_if_goal(node);
-  return node;
+  return add_node(q_new_.data(), feature_new_.data(), parent, candidate_cost_[parent_slot],
+                  prefix_bound_ > 0 ? tree_.length[parent] + distance_[parent_slot] : 0.0);
 }
 
 int Solver::cheapest_slot(std::size_t k) const {
@@ -998,9 +1012,7 @@ void Solver::connect_first() {
   Eigen::VectorXd target(dof_);
   while (stats.iterations < s_.max_iterations && seconds_since(start_time_) < s_.max_time_s) {
     ++stats.iterations;
-    for (int i = 0; i < dof_; ++i) {
-      target[i] = robot_.lower_limits()[i] + uniform01() * (robot_.upper_limits()[i] - robot_.lower_limits()[i]);
-    }
+    sample_uniform(target);
     const Step extended = step_toward(*grown, target);
     if (extended.added) {
       target = grown->q(extended.node);
@@ -1033,19 +1045,9 @@ void Solver::plant(const std::vector<const double*>& chain) {
     }
     const double cost = additive_ ? tree_.cost[previous] + edge(previous, q, feature_new_.data())
                                   : std::numeric_limits<double>::quiet_NaN();  // scored below, with the others
-    const int node = tree_.add(q, feature_new_.data(), previous, cost);
-    if (prefix_bound_ > 0) {
-      double sum = 0.0;
-      for (int j = 0; j < dof_; ++j) sum += (q[j] - tree_.state(previous)[j]) * (q[j] - tree_.state(previous)[j]);
-      tree_.length.push_back(tree_.length[previous] + std::sqrt(sum));
-    }
-    goal_of_node_.push_back(-1);
-    {
-      ScopedTimer timer(result_.stats.time_nearest_s);
-      nn_.add(static_cast<std::size_t>(node));
-    }
-    planted.push_back(node);
-    previous = node;
+    const double length = prefix_bound_ > 0 ? tree_.length[previous] + std::sqrt(squared_distance(tree_.state(previous), q, dof_)) : 0.0;
+    previous = add_node(q, feature_new_.data(), previous, cost, length);
+    planted.push_back(previous);
   }
   if (!additive_) {
     batch_.clear();
@@ -1053,8 +1055,6 @@ void Solver::plant(const std::vector<const double*>& chain) {
     evaluate_batch(scores_);
     for (std::size_t j = 0; j < planted.size(); ++j) tree_.cost[planted[j]] = scores_[j];
   }
-  for (const int node : planted) note_if_goal(node);
-  result_.stats.nodes = tree_.size();
   update_best(seconds_since(start_time_));
 }
 
