@@ -73,6 +73,11 @@ class LoopSettings:
     #: The planner's adversarial term is the mean φ of the last `ensemble` iterations' networks
     #: (1: the newest alone), so one network's noise is not what the planner exploits.
     ensemble: int = 1
+    #: With an ensemble of 2 or more, iteration 1's network (demonstrations against the naive
+    #: motions alone) stays one of its members for good, in place of the oldest of the recent ones:
+    #: once the planner moves like the demonstrations the newer networks are near chance, while
+    #: that one still knows what the naive planner did wrong.
+    keep_first_network: bool = False
     threads: int = 2
     seed: int = 0
 
@@ -337,7 +342,10 @@ class AdversarialLoop:
     def weights_for(self, iteration: int) -> list[Path]:
         """The weight files the planner's cost at `iteration` is made of (see ensemble)."""
         first = max(1, iteration - self.settings.ensemble + 1)
-        return [self.run_dir / f"iteration_{i:03d}" / "weights.safetensors" for i in range(first, iteration)]
+        members = list(range(first, iteration))
+        if self.settings.keep_first_network and self.settings.ensemble > 1 and first > 1:
+            members = [1, *members[1:]]
+        return [self.run_dir / f"iteration_{i:03d}" / "weights.safetensors" for i in members]
 
     # ---- the loop ----
     def run(self, resume: bool = False) -> list[dict[str, Any]]:

@@ -37,6 +37,16 @@ def main(argv: list[str] | None = None) -> int:
     human.add_argument("--ablation", action="store_true",
                        help="the defaults and each with one remedy of the loop added, on the validation split "
                             "(300 training queries, 150 validation motions, 5 iterations; --seeds), side by side in OUT/results.md")
+    suite = commands.add_parser("suite", help="the suite of scenes nobody tuned on: each scene's behaviour, learned, per iteration")
+    suite.add_argument("--out", required=True, help="study folder (results.json, results.md, suite.png; a run folder per scene and seed)")
+    suite.add_argument("--half", choices=("tuning", "reporting", "all"), default="all",
+                       help="the scenes settings are chosen on, those only reported, or both (default)")
+    suite.add_argument("--scene", action="append", default=None, metavar="NAME", help="only this scene (repeat for several)")
+    suite.add_argument("--iterations", type=int, default=None, help="adversarial iterations after the naive one (default 6)")
+    suite.add_argument("--seeds", type=int, default=3, help="run seeds 0 … N−1 (default 3)")
+    suite.add_argument("--quick", action="store_true", help="a few queries, small budgets, one iteration (tests, CI)")
+    suite.add_argument("--resume", action="store_true", help="continue; finished runs are reused")
+    suite.add_argument("--robots", default=None, help="the folder holding panda/ and kuka_iiwa/ (default: ../shared/data/robots)")
     view = commands.add_parser("view", help="a run folder in the browser: the arm, the sphere, demonstrations, each iteration's plans")
     view.add_argument("run", help="a run folder (advplan sphere/human --out), or a study folder (its first run)")
     view.add_argument("--port", type=int, default=8080)
@@ -53,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(3)  # at once: Ray's shutdown at exit would wait on the cluster that is gone
+    if args.command == "suite":
+        return _suite(args)
     if args.command == "demo":
         from advplan.demo import run
 
@@ -192,6 +204,30 @@ def _sphere(args: argparse.Namespace, settings, seeds: list[int]) -> int:
         figures = "success.png, and one run folder per placement and seed"
     print((out / "results.md").read_text())
     print(f"wrote {out}/results.json, results.md, {figures} ({summary['wall_time_s']:.1f} s)")
+    return 0
+
+
+def _suite(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from advplan.experiments import suite
+
+    if args.robots is not None:
+        suite.ROBOTS_DIR = Path(args.robots)
+    names = args.scene or {"tuning": suite.TUNING, "reporting": suite.REPORTING, "all": list(suite.SCENES)}[args.half]
+    unknown = [n for n in names if n not in suite.SCENES]
+    if unknown:
+        raise SystemExit(f"advplan suite: unknown scene {unknown[0]!r} (known: {', '.join(suite.SCENES)})")
+    if args.seeds < 1:
+        raise SystemExit(f"advplan suite: --seeds must be ≥ 1, got {args.seeds}")
+    settings = suite.SuiteSettings.quick() if args.quick else suite.SuiteSettings()
+    if args.iterations is not None:
+        if args.iterations < 0:
+            raise SystemExit(f"advplan suite: --iterations must be ≥ 0, got {args.iterations}")
+        settings.loop.iterations = args.iterations
+    report = suite.run_suite(settings, args.out, names, list(range(args.seeds)), resume=args.resume)
+    print((Path(args.out) / "results.md").read_text())
+    print(f"wrote {args.out}/results.json, results.md, suite.png ({report['wall_time_s']:.1f} s)")
     return 0
 
 

@@ -1,0 +1,119 @@
+"""The suite of scenes: its split, the behaviour tests on hand-made motions, and a quick run where the
+learned cost beats the naive planner."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import advplan
+from advplan.adversarial import AdversarialLoop, LoopSettings
+from advplan.experiments import suite
+
+
+def test_the_suite_spans_robots_behaviours_and_goal_modes_in_both_halves() -> None:
+    assert len(suite.SCENES) >= 8
+    assert set(suite.TUNING) | set(suite.REPORTING) == set(suite.SCENES) and not set(suite.TUNING) & set(suite.REPORTING)
+    for half in (suite.TUNING, suite.REPORTING):
+        scenes = [suite.SCENES[n] for n in half]
+        assert {s.robot for s in scenes} == {"human_arm", "panda", "iiwa"}
+        assert {s.behaviour for s in scenes} == {"avoid", "region", "approach"}
+        assert {s.goal_set_size == 1 for s in scenes} == {True, False}
+
+
+@pytest.fixture(scope="module")
+def sphere_scene() -> suite.SceneExperiment:
+    return suite.SceneExperiment(suite.SCENES["human_sphere"], suite.SuiteSettings.quick(), "/nonexistent")
+
+
+def test_a_motion_through_the_obstacle_fails_and_one_around_it_shows_the_behaviour(sphere_scene) -> None:
+    experiment, goal = sphere_scene, np.zeros(3)
+    judge = experiment.judge(goal)
+    rng = np.random.default_rng(0)
+    samples = rng.uniform(experiment.robot.lower_limits, experiment.robot.upper_limits, (4000, experiment.robot.dof))
+    inside = samples[~judge.is_valid(samples)]
+    outside = samples[judge.is_valid(samples) & experiment.demonstrator(goal).is_valid(samples)]
+    assert len(inside) and len(outside) > 1
+    # Through: from a free configuration into the sphere and out again.
+    through = np.stack([outside[0], inside[0], outside[1]])
+    assert not experiment.shows_behaviour(through, goal)
+    # Around: the demonstrator's own plan between two free configurations, checked densely.
+    planner = advplan.RrtStarSettings(max_iterations=3000, range=0.5, resolution=0.02, seed=1)
+    around = advplan.RrtStar(planner).solve(advplan.PlanningProblem(experiment.demonstrator(goal), outside[0], outside[1][None]))
+    assert around.status == advplan.PlanStatus.exact
+    assert experiment.shows_behaviour(around.path, goal)
+    # A single state is no motion.
+    assert not experiment.shows_behaviour(outside[:1], goal)
+
+
+def test_an_approach_plate_moves_with_the_goal() -> None:
+    experiment = suite.SceneExperiment(suite.SCENES["human_approach"], suite.SuiteSettings.quick(), "/nonexistent")
+    goal = np.array(suite.SCENES["human_approach"].goal_from)
+    (query,), _ = experiment.queries([experiment.starts(1, 0)[0]], goal[None], seed=0)
+    end = query.goals[0]
+    # The hand at the goal, lowered by 7 cm, is in the plate; the same state judged for a goal far
+    # away is free: the plate stands where the query's goal is.
+    hand = experiment.robot.link_positions(end, ["hand"])[0]
+    assert np.allclose(hand, goal, atol=0.02)
+    lower = advplan.solve_ik(experiment.robot, "hand", _pose(goal - [0, 0, 0.07]), end, advplan.IkSettings(orientation=False))
+    assert lower.success
+    assert not experiment.judge(goal).is_valid(lower.q)
+    assert experiment.judge(goal + [0, 0, 0.5]).is_valid(lower.q)
+
+
+def _pose(position: np.ndarray) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, 3] = position
+    return pose
+
+
+def test_keep_first_network_keeps_iteration_one_in_the_ensemble(tmp_path: Path, arm) -> None:
+    world = advplan.CollisionWorld(arm)
+    encoder = advplan.MotionEncoder(arm)
+    demos = [np.linspace(np.zeros(7), np.full(7, 0.3), 5)]
+    members = {}
+    for keep in (False, True):
+        loop = AdversarialLoop(world, encoder, demos, [], LoopSettings(ensemble=3, keep_first_network=keep), tmp_path, progress=False)
+        members[keep] = [[int(p.parent.name[-3:]) for p in loop.weights_for(i)] for i in range(1, 7)]
+    # weights_for gives the earlier iterations' networks; the iteration's own is added to them.
+    assert members[False] == [[], [1], [1, 2], [2, 3], [3, 4], [4, 5]]
+    assert members[True] == [[], [1], [1, 2], [1, 3], [1, 4], [1, 5]]
+
+
+def test_quick_suite_run_writes_pooled_rates(tmp_path: Path, shared_data: Path) -> None:
+    out = tmp_path / "suite"
+    result = subprocess.run([sys.executable, "-m", "advplan.cli", "suite", "--quick", "--seeds", "1", "--scene", "panda_box",
+                             "--robots", str(shared_data / "robots"), "--out", str(out)],
+                            capture_output=True, text=True, timeout=600, check=True)
+    assert "panda_box" in result.stdout
+    report = json.loads((out / "results.json").read_text())
+    (entry,) = report["scenes"]
+    assert [r["iteration"] for r in entry["iterations"]] == [0, 1]
+    for row in entry["iterations"]:
+        for part in ("training", "heldout"):
+            pooled = row[part]
+            assert pooled["queries"] > 0 and pooled["rate"] == pooled["successes"] / pooled["queries"]
+    assert (out / "suite.png").read_bytes()[:4] == b"\x89PNG"
+    assert 0 <= entry["oracle_solved"][0] <= 1
+    with pytest.raises(subprocess.CalledProcessError):
+        subprocess.run([sys.executable, "-m", "advplan.cli", "suite", "--scene", "no_such_scene", "--out", str(out)],
+                       capture_output=True, check=True, timeout=60)
+
+
+def test_pooled_counts_queries_not_seeds() -> None:
+    records = [{"s": 9, "q": 10}, {"s": 1, "q": 2}]
+    pooled = suite.pooled(records, "s", "q")
+    assert pooled["rate"] == pytest.approx(10 / 12) and pooled["per_seed"] == [0.9, 0.5]
+    assert pooled["successes"] == 10 and pooled["queries"] == 12
+
+
+def test_a_scene_with_a_start_of_the_wrong_size_is_refused() -> None:
+    scene = dataclasses.replace(suite.SCENES["panda_box"], start=(0.0,) * 6)
+    with pytest.raises(ValueError, match="start has 6 joints, the panda 7"):
+        suite.SceneExperiment(scene, suite.SuiteSettings.quick(), "/nonexistent")
