@@ -17,7 +17,7 @@ TEST_SUBJECTS ?= 06,09
 # NATIVE=ON builds for this machine's CPU (-march=native): faster, but results then depend on the CPU.
 NATIVE ?= OFF
 
-.PHONY: demo sphere-study sphere-ablation human-ablation human notebooks test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
+.PHONY: demo suite sphere-study sphere-ablation human-ablation human notebooks test test-sanitize fuzz test-cpp test-python bench setup system-deps clean
 
 # The main job: the invisible-sphere experiment, one seed, iterations 0–6 (≈ 2 min), into
 # runs/sphere (resumes an interrupted run; delete runs/sphere to start over). Each iteration
@@ -35,6 +35,12 @@ sphere-study: setup
 # runs/sphere-ablation/0/default).
 sphere-ablation: setup
 	$(VENV)/bin/advplan sphere --ablation --seeds 3 --out runs/sphere-ablation --resume
+
+# The suite of scenes nobody tuned on (README, "Scenes nobody tuned on"): 8 scenes × 3 seeds × 6
+# iterations → runs/suite (resumes). HALF=tuning or HALF=reporting runs one half.
+HALF ?= all
+suite: setup
+	$(VENV)/bin/advplan suite --half $(HALF) --seeds 3 --out runs/suite --resume
 
 # The committed motion capture results: both goal modes (hand in runs/human, configuration in
 # runs/human/configuration), 3 seeds × 10 iterations each → runs/human

@@ -46,6 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     suite.add_argument("--seeds", type=int, default=3, help="run seeds 0 … N−1 (default 3)")
     suite.add_argument("--quick", action="store_true", help="a few queries, small budgets, one iteration (tests, CI)")
     suite.add_argument("--resume", action="store_true", help="continue; finished runs are reused")
+    suite.add_argument("--ablation", action="store_true",
+                       help="the defaults and each with one change, on the tuning half (--seeds), side by side in OUT/results.md")
     suite.add_argument("--robots", default=None, help="the folder holding panda/ and kuka_iiwa/ (default: ../shared/data/robots)")
     view = commands.add_parser("view", help="a run folder in the browser: the arm, the sphere, demonstrations, each iteration's plans")
     view.add_argument("run", help="a run folder (advplan sphere/human --out), or a study folder (its first run)")
@@ -225,6 +227,13 @@ def _suite(args: argparse.Namespace) -> int:
         if args.iterations < 0:
             raise SystemExit(f"advplan suite: --iterations must be ≥ 0, got {args.iterations}")
         settings.loop.iterations = args.iterations
+    if args.ablation:
+        if args.scene or args.half != "all":
+            raise SystemExit("advplan suite: --ablation runs on the tuning half only")
+        summary = suite.run_ablation(settings, args.out, list(range(args.seeds)), resume=args.resume)
+        print((Path(args.out) / "results.md").read_text())
+        print(f"wrote {args.out}/results.json, results.md ({summary['wall_time_s']:.1f} s)")
+        return 0
     report = suite.run_suite(settings, args.out, names, list(range(args.seeds)), resume=args.resume)
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {args.out}/results.json, results.md, suite.png ({report['wall_time_s']:.1f} s)")

@@ -86,9 +86,10 @@ def test_keep_first_network_keeps_iteration_one_in_the_ensemble(tmp_path: Path, 
     assert members[True] == [[], [1], [1, 2], [1, 3], [1, 4], [1, 5]]
 
 
-def test_quick_suite_run_writes_pooled_rates(tmp_path: Path, shared_data: Path) -> None:
+def test_on_a_tiny_scene_the_learned_cost_beats_naive_over_three_seeds(tmp_path: Path, shared_data: Path) -> None:
+    """panda_box, quick: 6 training queries a seed. Measured: naive 1 of 18 pooled, iteration 1 12 of 18."""
     out = tmp_path / "suite"
-    result = subprocess.run([sys.executable, "-m", "advplan.cli", "suite", "--quick", "--seeds", "1", "--scene", "panda_box",
+    result = subprocess.run([sys.executable, "-m", "advplan.cli", "suite", "--quick", "--seeds", "3", "--scene", "panda_box",
                              "--robots", str(shared_data / "robots"), "--out", str(out)],
                             capture_output=True, text=True, timeout=600, check=True)
     assert "panda_box" in result.stdout
@@ -99,6 +100,9 @@ def test_quick_suite_run_writes_pooled_rates(tmp_path: Path, shared_data: Path) 
         for part in ("training", "heldout"):
             pooled = row[part]
             assert pooled["queries"] > 0 and pooled["rate"] == pooled["successes"] / pooled["queries"]
+    naive, learned = entry["iterations"][0], entry["iterations"][1]
+    assert learned["training"]["rate"] >= naive["training"]["rate"] + 0.3
+    assert learned["heldout"]["rate"] > naive["heldout"]["rate"]
     assert (out / "suite.png").read_bytes()[:4] == b"\x89PNG"
     assert 0 <= entry["oracle_solved"][0] <= 1
     with pytest.raises(subprocess.CalledProcessError):
@@ -117,3 +121,13 @@ def test_a_scene_with_a_start_of_the_wrong_size_is_refused() -> None:
     scene = dataclasses.replace(suite.SCENES["panda_box"], start=(0.0,) * 6)
     with pytest.raises(ValueError, match="start has 6 joints, the panda 7"):
         suite.SceneExperiment(scene, suite.SuiteSettings.quick(), "/nonexistent")
+
+
+def test_the_ablation_table_reads_the_last_and_the_lowest_later_iteration() -> None:
+    def rows(rates: list[float]) -> list[dict]:
+        return [{"iteration": i, "training": {"rate": r}, "heldout": {"rate": r / 2}} for i, r in enumerate(rates)]
+
+    summary = {"seeds": [0], "scenes": ["a", "b"], "wall_time_s": 1.0,
+               "variants": [{"variant": "defaults", "scenes": {"a": rows([0.1, 0.2, 0.9, 0.8]), "b": rows([0.5, 1.0, 0.6, 0.7])}}]}
+    table = suite.ablation_table(summary)
+    assert "| defaults | 80, ≥ 80 (40) | 70, ≥ 60 (35) | 75.0 |" in table

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -34,9 +34,17 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
-from advplan.adversarial import LOOP_NEIGHBOURS, AdversarialLoop, LoopSettings, Query, heldout_auc
+from advplan.adversarial import (
+    LOOP_NEIGHBOURS,
+    AdversarialLoop,
+    LoopSettings,
+    Query,
+    heldout_auc,
+    with_loop,
+)
 from advplan.runs import (
     RunClock,
+    ablation_study,
     complete_iterations,
     finished_run,
     load_paths,
@@ -161,6 +169,11 @@ class SuiteSettings:
     heldout_goals: int = 6
     check_resolution: float = 0.01
     edge_step: float = 0.15
+    #: The demonstrator's planner: the loop's, with this many times its iterations and an RRT-Connect
+    #: first phase. With the loop's own budget the planner that sees the geometry solves only 22 of
+    #: panda_box's 30 training queries and 2 of its 12 held-out ones (tuning half, seed 0): the
+    #: demonstrations would leave out exactly the queries where the way round is long.
+    demonstrator_budget: int = 4
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=6, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=3,
         training=D.TrainingSettings(progress=False, min_steps=300),
@@ -261,17 +274,26 @@ class SceneExperiment:
     def succeeded(self, result: advplan.PlanResult, goal: np.ndarray) -> bool:
         return result.status == advplan.PlanStatus.exact and self.shows_behaviour(result.path, goal)
 
-    def demonstrations(self, name: str, queries: list[Query], goals: list[np.ndarray], seed: int, resume: bool) -> list[np.ndarray]:
-        file = self.run_dir / name
-        if resume and file.is_file():
-            return load_paths(file)
+    def plan_seeing(self, queries: list[Query], goals: list[np.ndarray], seed: int, budget: int) -> list[advplan.PlanResult]:
+        """Plans in the demonstrator's world (the geometry seen, grown by the clearance) with the loop's
+        planner, `budget` times its iterations and, beyond 1, an RRT-Connect first phase."""
         loop = self.settings.loop
         planner = advplan.RrtStarSettings(**loop.planner)
         planner.seed = seed
+        planner.max_iterations *= budget
+        planner.connect_first = budget > 1
         worlds = {tuple(g): self.demonstrator(g) for g in goals}
         problems = [advplan.PlanningProblem(worlds[tuple(g)], q.start, q.goals, goal_tolerance=loop.goal_tolerance)
                     for q, g in zip(queries, goals)]
-        paths = [r.path for r in advplan.plan_many(problems, planner, threads=loop.threads) if r.status == advplan.PlanStatus.exact]
+        return advplan.plan_many(problems, planner, threads=loop.threads)
+
+    def demonstrations(self, name: str, queries: list[Query], goals: list[np.ndarray], seed: int, resume: bool) -> list[np.ndarray]:
+        """The demonstrator's paths (kept in the run folder: a resumed run loads them)."""
+        file = self.run_dir / name
+        if resume and file.is_file():
+            return load_paths(file)
+        results = self.plan_seeing(queries, goals, seed, self.settings.demonstrator_budget)
+        paths = [r.path for r in results if r.status == advplan.PlanStatus.exact]
         save_paths(file, paths)
         return paths
 
@@ -289,6 +311,10 @@ class SceneExperiment:
             raise FileExistsError(f"{self.run_dir} already holds iterations; resume, or choose another folder")
         demonstrations = self.demonstrations("demonstrations.npz", train, train_goals, advplan.derive_seed(s.seed, 3), resume)
         heldout_demos = self.demonstrations("heldout_demonstrations.npz", heldout, heldout_goals, advplan.derive_seed(s.seed, 4), resume)
+        # The planner that sees the geometry, with the loop's own budget: the share of queries it
+        # solves is what the loop's budget allows a planner that knew the behaviour perfectly.
+        oracle = [float(np.mean([r.status == advplan.PlanStatus.exact for r in self.plan_seeing(q, g, advplan.derive_seed(s.seed, 5), 1)]))
+                  if q else float("nan") for q, g in ((train, train_goals), (heldout, heldout_goals))]
         encoder = advplan.MotionEncoder(self.robot, list(scene.key_links), edge_step=s.edge_step)
         naive: dict[str, list[bool]] = {}
 
@@ -325,10 +351,7 @@ class SceneExperiment:
         iterations = loop.run(resume=resume)
         summary = {"scene": dataclasses.asdict(scene), "settings": dataclasses.asdict(s), "version": advplan.__version__,
                    "training_queries": len(train), "heldout_queries": len(heldout), "demonstrations": len(demonstrations),
-                   # The planner that sees the geometry, with the loop's budget: what share of the
-                   # queries it solves bounds what learning can reach (the demonstrator is that planner).
-                   "oracle_solved": len(demonstrations) / len(train),
-                   "heldout_oracle_solved": len(heldout_demos) / len(heldout) if heldout else float("nan"),
+                   "demonstrations_heldout": len(heldout_demos), "oracle_solved": oracle[0], "heldout_oracle_solved": oracle[1],
                    "wall_time_s": clock.record(), "iterations": iterations}
         write_json(self.run_dir / "results.json", summary)
         return summary
@@ -468,6 +491,51 @@ def plot_suite(report: dict[str, Any], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=110)
     plt.close(figure)
+
+
+# ---- what the tuning half chose ----
+
+#: The ablation over the tuning half (docs/suite.md): the defaults, then each with one change, seed 0
+#: unless more are given. Each entry edits the default settings.
+ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
+    "defaults": lambda s: s,
+    "discriminator weight 10": lambda s: with_loop(s, discriminator_weight=10.0),
+    "iteration 1's network kept in the ensemble": lambda s: with_loop(s, keep_first_network=True),
+    "2,400 planner iterations": lambda s: with_loop(s, planner={**s.loop.planner, "max_iterations": 2400}),
+}
+
+
+def run_ablation(settings: SuiteSettings, out: str | Path, seeds: Sequence[int], *, variants: Collection[str] | None = None,
+                 resume: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Every ABLATIONS variant (or only `variants`; the others' rows kept from an earlier
+    out/results.json) on the tuning half, as a suite in out/<n>/ (n its position, resumable)."""
+    out = Path(out)
+
+    def run(index: int, name: str) -> dict[str, Any]:
+        report = run_suite(ABLATIONS[name](settings), out / f"{index}", TUNING, seeds, resume=resume, progress=progress)
+        return {"variant": name, "folder": f"{index}", "wall_time_s": report["wall_time_s"],
+                "scenes": {e["name"]: e["iterations"] for e in report["scenes"]}}
+
+    return ablation_study(out, list(ABLATIONS), seeds, variants, run, ablation_table, scenes=TUNING)
+
+
+def ablation_table(summary: dict[str, Any]) -> str:
+    scenes = summary["scenes"]
+    lines = [(f"Tuning half, seeds {summary['seeds']}: pooled success (%) on the training queries at the last iteration, "
+              "then the lowest from iteration 2 on (held-out in brackets, never used to choose)."), "",
+             "| variant | " + " | ".join(scenes) + " | mean (last) |", "|---|" + "---:|" * (len(scenes) + 1)]
+    for row in summary["variants"]:
+        cells, lasts = [], []
+        for name in scenes:
+            rows = row["scenes"][name]
+            later = rows[2:] if len(rows) > 2 else rows[1:]
+            last = rows[-1]
+            lasts.append(last["training"]["rate"])
+            cells.append(f"{100 * last['training']['rate']:.0f}, ≥ {100 * min(r['training']['rate'] for r in later):.0f} "
+                         f"({100 * last['heldout']['rate']:.0f})")
+        lines.append(f"| {row['variant']} | " + " | ".join(cells) + f" | {100 * np.mean(lasts):.1f} |")
+    lines += ["", f"Wall time {summary['wall_time_s']:.0f} s.", ""]
+    return "\n".join(lines)
 
 
 def probe(scene: Scene, settings: SuiteSettings | None = None, seed: int = 0) -> dict[str, Any]:
