@@ -54,25 +54,30 @@ LOOP_NEIGHBOURS: dict[str, Any] = {"neighbour_rule": "fixed_radius", "neighbour_
 
 @dataclass
 class LoopSettings:
-    iterations: int = 3
-    discriminator_weight: float = 1.0
+    """The loop's settings. The defaults are what the sphere study chose and the suite of scenes kept
+    (docs/suite.md): weight 5, every drawn state's prefix, half the fakes' weight on the naive
+    motions, the mean φ of the last 3 networks, ≥ 300 gradient steps, 1,200 planner iterations.
+    `LoopSettings.paper()` is the paper's loop."""
+
+    iterations: int = 6
+    discriminator_weight: float = 5.0
     phi: str = "neg_log"
     goal_tolerance: float = 0.01
     #: RrtStarSettings fields for every plan (the seed is derived per iteration and query).
-    planner: dict[str, Any] = field(default_factory=lambda: {"max_iterations": 2000, "range": 0.5,
+    planner: dict[str, Any] = field(default_factory=lambda: {"max_iterations": 1200, "range": 0.5,
                                                               "resolution": 0.02, **LOOP_NEIGHBOURS})
-    training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(progress=False))
+    training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(progress=False, min_steps=300))
     #: The share of the fakes' weight kept on the naive (iteration 0) motions once later iterations
     #: add theirs; the rest is split equally between those iterations. None: every planner motion
     #: counts the same (the paper's loop), so once the planner moves like the demonstrations most
     #: fakes look real and D forgets what the naive planner did wrong.
-    naive_fake_share: float | None = None
+    naive_fake_share: float | None = 0.5
     #: Train on the prefixes ending at every drawn state of a path (with an encoder that draws
     #: edges, MotionEncoder.edge_step), not only at its nodes: the same motions, more samples.
-    every_state: bool = False
+    every_state: bool = True
     #: The planner's adversarial term is the mean φ of the last `ensemble` iterations' networks
     #: (1: the newest alone), so one network's noise is not what the planner exploits.
-    ensemble: int = 1
+    ensemble: int = 3
     #: With an ensemble of 2 or more, iteration 1's network (demonstrations against the naive
     #: motions alone) stays one of its members for good, in place of the oldest of the recent ones:
     #: once the planner moves like the demonstrations the newer networks are near chance, while
@@ -80,6 +85,14 @@ class LoopSettings:
     keep_first_network: bool = False
     threads: int = 2
     seed: int = 0
+
+    @classmethod
+    def paper(cls, **changes: Any) -> LoopSettings:
+        """The paper's loop: weight 1, a fresh D on every planner motion alike (prefixes ending at
+        nodes, 10 epochs however few the samples), the newest network alone, 2,000 planner iterations."""
+        return cls(**{"iterations": 3, "discriminator_weight": 1.0, "naive_fake_share": None, "every_state": False,
+                      "ensemble": 1, "training": D.TrainingSettings(progress=False),
+                      "planner": {"max_iterations": 2000, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}, **changes})
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -46,6 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     suite.add_argument("--seeds", type=int, default=3, help="run seeds 0 … N−1 (default 3)")
     suite.add_argument("--quick", action="store_true", help="a few queries, small budgets, one iteration (tests, CI)")
     suite.add_argument("--resume", action="store_true", help="continue; finished runs are reused")
+    suite.add_argument("--planner-iterations", type=int, default=None, metavar="N",
+                       help="the loop planner's iterations per plan (default 1200; the demonstrator gets 4x)")
     suite.add_argument("--ablation", action="store_true",
                        help="the defaults and each with one change, on the tuning half (--seeds), side by side in OUT/results.md")
     suite.add_argument("--robots", default=None, help="the folder holding panda/ and kuka_iiwa/ (default: ../shared/data/robots)")
@@ -227,6 +229,10 @@ def _suite(args: argparse.Namespace) -> int:
         if args.iterations < 0:
             raise SystemExit(f"advplan suite: --iterations must be ≥ 0, got {args.iterations}")
         settings.loop.iterations = args.iterations
+    if args.planner_iterations is not None:
+        if args.planner_iterations < 1:
+            raise SystemExit(f"advplan suite: --planner-iterations must be ≥ 1, got {args.planner_iterations}")
+        settings.loop.planner = {**settings.loop.planner, "max_iterations": args.planner_iterations}
     if args.ablation:
         if args.scene or args.half != "all":
             raise SystemExit("advplan suite: --ablation runs on the tuning half only")

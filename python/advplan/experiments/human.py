@@ -134,15 +134,17 @@ class HumanSettings:
     #: person makes. Chosen on the validation split (seeds 0 and 1, 300 queries, 5 iterations):
     #: elbow RMSE at iteration 5 0.0789 / 0.0468 m without, 0.0718 / 0.0440 m with (naive 0.0952 /
     #: 0.0504 → 0.0865 / 0.0472); the swivel error at the goal 14.4° / 12.7° → 14.9° / 13.7°.
-    loop: LoopSettings = field(default_factory=lambda: LoopSettings(
-        iterations=10, discriminator_weight=1.0,
-        planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "shortcut_attempts": 200, **LOOP_NEIGHBOURS}))
+    # The human study's own loop (its ablation chose it; the README's "Learning to be human"): the
+    # paper's, with shortcutting.
+    loop: LoopSettings = field(default_factory=lambda: LoopSettings.paper(
+        iterations=10, planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "shortcut_attempts": 200,
+                                **LOOP_NEIGHBOURS}))
     seed: int = 0
 
     @classmethod
     def quick(cls) -> HumanSettings:
         """One subject, a few queries, small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0,
+        loop = LoopSettings.paper(iterations=1, discriminator_weight=5.0,
                             planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, "shortcut_attempts": 20,
                                      **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, progress=False))

@@ -89,7 +89,7 @@ class SphereSettings:
     @classmethod
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5,
+        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=1,
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=4, goal_set_size=4, check_resolution=0.02,

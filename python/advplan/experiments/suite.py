@@ -174,10 +174,8 @@ class SuiteSettings:
     #: panda_box's 30 training queries and 2 of its 12 held-out ones (tuning half, seed 0): the
     #: demonstrations would leave out exactly the queries where the way round is long.
     demonstrator_budget: int = 4
-    loop: LoopSettings = field(default_factory=lambda: LoopSettings(
-        iterations=6, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=3,
-        training=D.TrainingSettings(progress=False, min_steps=300),
-        planner={"max_iterations": 1200, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}))
+    #: LoopSettings' defaults, which the tuning half kept (docs/suite.md).
+    loop: LoopSettings = field(default_factory=LoopSettings)
     seed: int = 0
 
     @classmethod
@@ -501,7 +499,6 @@ ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
     "defaults": lambda s: s,
     "discriminator weight 10": lambda s: with_loop(s, discriminator_weight=10.0),
     "iteration 1's network kept in the ensemble": lambda s: with_loop(s, keep_first_network=True),
-    "2,400 planner iterations": lambda s: with_loop(s, planner={**s.loop.planner, "max_iterations": 2400}),
 }
 
 
