@@ -54,10 +54,10 @@ LOOP_NEIGHBOURS: dict[str, Any] = {"neighbour_rule": "fixed_radius", "neighbour_
 
 @dataclass
 class LoopSettings:
-    """The loop's settings. The defaults are what the sphere study chose and the suite of scenes kept
-    (docs/suite.md): weight 5, every drawn state's prefix, half the fakes' weight on the naive
-    motions, the mean φ of the last 3 networks, ≥ 300 gradient steps, 1,200 planner iterations.
-    `LoopSettings.paper()` is the paper's loop."""
+    """The loop's settings. The defaults are what the sphere study chose, with what the suite's
+    tuning half added (docs/suite.md): weight 5, every drawn state's prefix, half the fakes' weight
+    on the naive motions, the mean φ of 3 networks of which one is iteration 1's, ≥ 300 gradient
+    steps, 1,200 planner iterations. `LoopSettings.paper()` is the paper's loop."""
 
     iterations: int = 6
     discriminator_weight: float = 5.0
@@ -81,8 +81,9 @@ class LoopSettings:
     #: With an ensemble of 2 or more, iteration 1's network (demonstrations against the naive
     #: motions alone) stays one of its members for good, in place of the oldest of the recent ones:
     #: once the planner moves like the demonstrations the newer networks are near chance, while
-    #: that one still knows what the naive planner did wrong.
-    keep_first_network: bool = False
+    #: that one still knows what the naive planner did wrong. The suite's tuning half chose it
+    #: (docs/suite.md: +5 points in the mean last-iteration training rate, one seed).
+    keep_first_network: bool = True
     threads: int = 2
     seed: int = 0
 
@@ -91,7 +92,7 @@ class LoopSettings:
         """The paper's loop: weight 1, a fresh D on every planner motion alike (prefixes ending at
         nodes, 10 epochs however few the samples), the newest network alone, 2,000 planner iterations."""
         return cls(**{"iterations": 3, "discriminator_weight": 1.0, "naive_fake_share": None, "every_state": False,
-                      "ensemble": 1, "training": D.TrainingSettings(progress=False),
+                      "ensemble": 1, "keep_first_network": False, "training": D.TrainingSettings(progress=False),
                       "planner": {"max_iterations": 2000, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}, **changes})
 
     def to_json(self) -> dict[str, Any]:

@@ -131,3 +131,20 @@ def test_the_ablation_table_reads_the_last_and_the_lowest_later_iteration() -> N
                "variants": [{"variant": "defaults", "scenes": {"a": rows([0.1, 0.2, 0.9, 0.8]), "b": rows([0.5, 1.0, 0.6, 0.7])}}]}
     table = suite.ablation_table(summary)
     assert "| defaults | 80, ≥ 80 (40) | 70, ≥ 60 (35) | 75.0 |" in table
+
+
+def test_the_readme_and_docs_quote_the_committed_suite_tables() -> None:
+    """The tables are the committed runs' own results.md rows, not copies typed by hand."""
+    repo = Path(__file__).resolve().parents[2]
+    readme, page = (repo / "README.md").read_text(), (repo / "docs" / "suite.md").read_text()
+    reporting = (repo / "docs" / "results" / "suite" / "results.md").read_text()
+    rows = [line for line in reporting.splitlines() if line.startswith("| ") and not line.startswith("| scene")]
+    assert len(rows) == len(suite.REPORTING)
+    for row in rows:
+        assert row in readme and row in page
+    ablation = (repo / "docs" / "results" / "suite-tuning" / "results.md").read_text()
+    for line in ablation.splitlines():
+        if line.startswith("| ") and not line.startswith("| variant"):
+            assert line in page
+    report = json.loads((repo / "docs" / "results" / "suite" / "results.json").read_text())
+    assert [e["name"] for e in report["scenes"]] == suite.REPORTING and len(report["seeds"]) >= 3

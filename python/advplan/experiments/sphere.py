@@ -79,7 +79,8 @@ class SphereSettings:
         # motions, D gets at least 300 gradient steps however few the prefixes, and the planner's
         # term is the mean φ of the last 3 networks (the ablation: lowest success after the peak
         # 96.5 % against 93.9 % with the newest alone, at ≈ 1.3× the planning time).
-        every_state=True, naive_fake_share=0.5, ensemble=3, training=D.TrainingSettings(progress=False, min_steps=300),
+        every_state=True, naive_fake_share=0.5, ensemble=3, keep_first_network=False,
+        training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
         # `range` a 7-D tree offers about one parent per node and D has little to choose from.
@@ -90,7 +91,7 @@ class SphereSettings:
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=1,
-                            planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
+                            keep_first_network=False, planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=4, goal_set_size=4, check_resolution=0.02,
                    loop=loop)

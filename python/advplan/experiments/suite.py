@@ -174,15 +174,14 @@ class SuiteSettings:
     #: panda_box's 30 training queries and 2 of its 12 held-out ones (tuning half, seed 0): the
     #: demonstrations would leave out exactly the queries where the way round is long.
     demonstrator_budget: int = 4
-    #: LoopSettings' defaults, which the tuning half kept (docs/suite.md).
+    #: LoopSettings' defaults, which the tuning half chose (docs/suite.md).
     loop: LoopSettings = field(default_factory=LoopSettings)
     seed: int = 0
 
     @classmethod
     def quick(cls) -> SuiteSettings:
         """A few queries, small budgets, one iteration: for tests and CI."""
-        loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=3,
-                            training=D.TrainingSettings(epochs=2, min_steps=60, progress=False),
+        loop = LoopSettings(iterations=1, training=D.TrainingSettings(epochs=2, min_steps=60, progress=False),
                             planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS})
         return cls(starts=2, goals=3, heldout_starts=1, heldout_goals=2, check_resolution=0.02, loop=loop)
 
@@ -458,6 +457,18 @@ def suite_table(report: dict[str, Any]) -> str:
             f"{pct(rows[0], 'training')} / {pct(rows[0], 'heldout')} | {' / '.join(pct(r, 'training') for r in rows[1:])} | "
             f"{' / '.join(pct(r, 'heldout') for r in rows[1:])} | {pct(rows[-1], 'training')} / {pct(rows[-1], 'heldout')} | "
             f"{auc:.2f} | {behaviour_auc:.2f} | {', '.join(k for k, v in met.items() if v) or 'none'} |")
+    lines += ["", ("Diagnosis: the seeing planner with the loop's budget (oracle, share of queries solved, mean over seeds); "
+                   "D's AUC on the naive plans' behaviour and on its own iteration's plans' (iterations 1 … last, mean over seeds)."), "",
+              "| scene | oracle (train / held-out) | D on the naive plans' behaviour | D on its own plans' behaviour | D held-out AUC |",
+              "|---|---:|---|---|---|"]
+    for entry in report["scenes"]:
+        def series(figure: str, rows: list[dict[str, Any]] = entry["iterations"][1:]) -> str:
+            return " / ".join(f"{r.get(figure, float('nan')):.2f}" for r in rows)
+
+        oracle = [np.mean([v for v in entry.get(k, []) if v is not None]) if entry.get(k) else float("nan")
+                  for k in ("oracle_solved", "heldout_oracle_solved")]
+        lines.append(f"| {entry['name']} | {100 * oracle[0]:.0f} / {100 * oracle[1]:.0f} % | {series('d_behaviour_auc_naive')} | "
+                     f"{series('d_behaviour_auc')} | {series('d_heldout_auc')} |")
     lines.append("")
     return "\n".join(lines)
 
@@ -493,12 +504,13 @@ def plot_suite(report: dict[str, Any], out: Path) -> None:
 
 # ---- what the tuning half chose ----
 
-#: The ablation over the tuning half (docs/suite.md): the defaults, then each with one change, seed 0
-#: unless more are given. Each entry edits the default settings.
+#: The ablation over the tuning half (docs/suite.md), seed 0 unless more are given: the sphere
+#: study's settings, the same with a larger weight on D, and with iteration 1's network kept in the
+#: ensemble — which the tuning half chose, so it is LoopSettings' default now.
 ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
-    "defaults": lambda s: s,
-    "discriminator weight 10": lambda s: with_loop(s, discriminator_weight=10.0),
-    "iteration 1's network kept in the ensemble": lambda s: with_loop(s, keep_first_network=True),
+    "the sphere study's settings": lambda s: with_loop(s, keep_first_network=False),
+    "+ discriminator weight 10": lambda s: with_loop(s, keep_first_network=False, discriminator_weight=10.0),
+    "+ iteration 1's network kept in the ensemble (the defaults)": lambda s: s,
 }
 
 
