@@ -436,6 +436,12 @@ def targets_met(entry: dict[str, Any]) -> dict[str, bool]:
             "failures_cut_5x": last_fail <= naive_fail / 5}
 
 
+def plan_time_ratio(entry: dict[str, Any]) -> float:
+    """The last iteration's planning time for the training queries over the naive iteration's (summed over seeds)."""
+    rows = entry["iterations"]
+    return sum(rows[-1]["plan_seconds"]) / sum(rows[0]["plan_seconds"])
+
+
 def suite_table(report: dict[str, Any]) -> str:
     last = report["scenes"][0]["iterations"][-1]["iteration"] if report["scenes"] else 0
     lines = [(f"Seeds {report['seeds']}; rates pooled over queries and seeds (per seed in results.json); "
@@ -459,8 +465,9 @@ def suite_table(report: dict[str, Any]) -> str:
             f"{auc:.2f} | {behaviour_auc:.2f} | {', '.join(k for k, v in met.items() if v) or 'none'} |")
     lines += ["", ("Diagnosis: the seeing planner with the loop's budget (oracle, share of queries solved, mean over seeds); "
                    "D's AUC on the naive plans' behaviour and on its own iteration's plans' (iterations 1 … last, mean over seeds)."), "",
-              "| scene | oracle (train / held-out) | D on the naive plans' behaviour | D on its own plans' behaviour | D held-out AUC |",
-              "|---|---:|---|---|---|"]
+              ("| scene | oracle (train / held-out) | D on the naive plans' behaviour | D on its own plans' behaviour | D held-out AUC | "
+              "plan time, last / naive |"),
+              "|---|---:|---|---|---|---:|"]
     for entry in report["scenes"]:
         def series(figure: str, rows: list[dict[str, Any]] = entry["iterations"][1:]) -> str:
             return " / ".join(f"{r.get(figure, float('nan')):.2f}" for r in rows)
@@ -468,7 +475,7 @@ def suite_table(report: dict[str, Any]) -> str:
         oracle = [np.mean([v for v in entry.get(k, []) if v is not None]) if entry.get(k) else float("nan")
                   for k in ("oracle_solved", "heldout_oracle_solved")]
         lines.append(f"| {entry['name']} | {100 * oracle[0]:.0f} / {100 * oracle[1]:.0f} % | {series('d_behaviour_auc_naive')} | "
-                     f"{series('d_behaviour_auc')} | {series('d_heldout_auc')} |")
+                     f"{series('d_behaviour_auc')} | {series('d_heldout_auc')} | {plan_time_ratio(entry):.1f}× |")
     lines.append("")
     return "\n".join(lines)
 
