@@ -139,9 +139,12 @@ def test_the_readme_and_docs_quote_the_committed_suite_tables() -> None:
     readme, page = (repo / "README.md").read_text(), (repo / "docs" / "suite.md").read_text()
     reporting = (repo / "docs" / "results" / "suite" / "results.md").read_text()
     rows = [line for line in reporting.splitlines() if line.startswith("| ") and not line.startswith("| scene")]
-    assert len(rows) == len(suite.REPORTING)
+    main = [row for row in rows if "| reporting |" in row]
+    assert len(main) == len(suite.REPORTING) and len(rows) == 2 * len(suite.REPORTING)  # the results and the diagnosis
     for row in rows:
-        assert row in readme and row in page
+        assert row in page
+    for row in main:
+        assert row in readme
     ablation = (repo / "docs" / "results" / "suite-tuning" / "results.md").read_text()
     for line in ablation.splitlines():
         if line.startswith("| ") and not line.startswith("| variant"):
