@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from advplan._core.collision import CollisionWorld
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend: figures are written to files, never shown."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -19,11 +21,22 @@ def _pyplot():
     return plt
 
 
+def save(figure: Any, out: str | Path, dpi: int, **layout: Any) -> Path:
+    """Lays a figure out (tight_layout with `layout`), writes it as a PNG (its folder made if
+    missing) and closes it."""
+    figure.tight_layout(**layout)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=dpi)
+    pyplot().close(figure)
+    return out
+
+
 def planar_scene(world: CollisionWorld, paths: Mapping[str, np.ndarray], out: str | Path, title: str = "") -> Path:
     """Draws a planar disk-robot world (see advplan.planar) and paths (N, 2) into a PNG."""
     from matplotlib.patches import Circle, Polygon
 
-    plt = _pyplot()
+    plt = pyplot()
     robot = world.robot
     figure, axis = plt.subplots(figsize=(6, 6))
     for name in world.obstacle_names:

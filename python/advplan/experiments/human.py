@@ -30,6 +30,7 @@ import torch
 import advplan
 from advplan import discriminator as D
 from advplan import human_motion as H
+from advplan import plots
 from advplan.adversarial import (
     LOOP_NEIGHBOURS,
     AdversarialLoop,
@@ -145,9 +146,9 @@ class HumanSettings:
     def quick(cls) -> HumanSettings:
         """One subject, a few queries, small budgets: for tests and CI."""
         loop = LoopSettings.paper(iterations=1, discriminator_weight=5.0,
-                            planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, "shortcut_attempts": 20,
-                                     **LOOP_NEIGHBOURS},
-                            training=D.TrainingSettings(epochs=2, progress=False))
+                                  planner={"max_iterations": 300, "range": 0.5, "resolution": 0.05, "shortcut_attempts": 20,
+                                           **LOOP_NEIGHBOURS},
+                                  training=D.TrainingSettings(epochs=2, progress=False))
         return cls(subjects=("06",), max_test_motions=6, max_training_queries=12, evaluate_iterations=(0, 1), loop=loop)
 
 
@@ -531,10 +532,7 @@ class HumanExperiment:
     def plot_motions(self, humans: list[np.ndarray], out: Path, count: int = 3) -> None:
         """The test motions whose wrist travels farthest (count of them), front (y–z) and side (x–z)
         views: elbow and wrist of the human (scaled to the arm), of naive RRT* and of the last iteration."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plots.pyplot()
 
         done = [i for i in complete_iterations(self.run_dir)
                 if (self.run_dir / f"iteration_{i:03d}" / "test_paths.npz").is_file()]
@@ -558,9 +556,7 @@ class HumanExperiment:
                 axis.set_aspect("equal", adjustable="datalim")
                 axis.set_title(f"test motion {i}, {plane}", fontsize=8)
         axes[0, 0].legend(fontsize=7, title="wrist — / elbow --", title_fontsize=7)
-        figure.tight_layout()
-        figure.savefig(out, dpi=110)
-        plt.close(figure)
+        plots.save(figure, out, dpi=110)
 
 
 GOAL_MODES = ("hand", "configuration")
@@ -804,10 +800,7 @@ def posture_auc_over_seeds(summaries: list[dict[str, Any]]) -> dict[str, Any]:
 def plot_rmse(summary: dict[str, Any], out: Path) -> None:
     """Elbow RMSE, hand RMSE and the swivel error at the goal per evaluated iteration, with the
     baselines as horizontal lines and the paper's Table II."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
 
     records = [r for r in summary["iterations"] if "rmse_elbow_m" in r]
     its = [r["iteration"] for r in records]
@@ -834,10 +827,7 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
     handles, labels = axes[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
     figure.suptitle(f"goal mode: {summary.get('goal_mode', 'configuration')}", fontsize=9)
-    figure.tight_layout(rect=(0, 0.17, 1, 1))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    plots.save(figure, out, dpi=120, rect=(0, 0.17, 1, 1))
 
 
 # ---- what each remedy of the loop is worth here ----

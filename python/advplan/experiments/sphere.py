@@ -22,6 +22,7 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
+from advplan import plots
 from advplan.adversarial import (
     LOOP_NEIGHBOURS,
     AdversarialLoop,
@@ -231,10 +232,7 @@ class SphereExperiment:
     def plot_end_configurations(self, queries: list[Query], out: Path) -> None:
         """Top view like the paper's Figure 3: the sphere, and the arm at the middle of each plan,
         naive (iteration 0) and learned (the last iteration); arms that meet the sphere in red."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plots.pyplot()
         from matplotlib.patches import Circle
 
         done = complete_iterations(self.run_dir)
@@ -262,9 +260,7 @@ class SphereExperiment:
                 middle = path[len(path) // 2] if len(path) > 2 else (path[0] + path[1]) / 2
                 points = self.arm.link_positions(middle, keys)
                 axis.plot(points[:, 0], points[:, 1], "-", color="tab:red" if hit else "tab:blue", alpha=0.35, lw=1)
-        figure.tight_layout()
-        figure.savefig(out, dpi=110)
-        plt.close(figure)
+        plots.save(figure, out, dpi=110)
 
 
 def table(summary: dict[str, Any]) -> str:
@@ -284,10 +280,7 @@ def table(summary: dict[str, Any]) -> str:
 
 
 def plot_success(summary: dict[str, Any], out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
 
     its = [r["iteration"] for r in summary["iterations"]]
     figure, axis = plt.subplots(figsize=(5, 3.5))
@@ -299,10 +292,7 @@ def plot_success(summary: dict[str, Any], out: Path) -> None:
     axis.set_ylabel("success rate (sphere avoided)")
     axis.set_ylim(0, 1.05)
     axis.legend(fontsize=8)
-    figure.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    plots.save(figure, out, dpi=120)
 
 
 # ---- several seeds and placements ----
@@ -394,10 +384,7 @@ def study_table(study: dict[str, Any]) -> str:
 
 
 def plot_study(study: dict[str, Any], out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
 
     placements = study["placements"]
     figure, axes = plt.subplots(1, len(placements), figsize=(5 * len(placements), 3.6), sharey=True, squeeze=False)
@@ -416,10 +403,7 @@ def plot_study(study: dict[str, Any], out: Path) -> None:
         axis.set_ylim(0, 1.05)
     axes[0][0].set_ylabel("success rate (sphere avoided)")
     axes[0][0].legend(fontsize=8, loc="lower right")
-    figure.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=120)
-    plt.close(figure)
+    plots.save(figure, out, dpi=120)
 
 
 # ---- what each part of the method is worth ----

@@ -34,6 +34,7 @@ import numpy as np
 
 import advplan
 from advplan import discriminator as D
+from advplan import plots
 from advplan.adversarial import (
     LOOP_NEIGHBOURS,
     AdversarialLoop,
@@ -198,14 +199,21 @@ class SceneExperiment:
         if len(scene.start) != self.robot.dof:
             raise ValueError(f"scene {scene.name}: start has {len(scene.start)} joints, the {scene.robot} {self.robot.dof}")
         self.free = advplan.CollisionWorld(self.robot)
+        self._worlds: dict[tuple[Any, ...], advplan.CollisionWorld] = {}
 
     # ---- the scene's geometry ----
     def _world(self, goal: np.ndarray | None, margin: float, self_collision: bool = True) -> advplan.CollisionWorld:
-        world = advplan.CollisionWorld(self.robot, self_collision=self_collision)
-        for i, obstacle in enumerate(self.scene.obstacles):
-            at = np.array(obstacle.position) + (np.asarray(goal) if self.scene.behaviour == "approach" else 0.0)
-            world.add_obstacle(f"unseen_{i}", obstacle.grown(margin), at)
-        return world
+        """The scene's geometry grown by `margin` (for an approach scene, at this goal), built once:
+        every plan of every iteration is judged against it."""
+        moves = self.scene.behaviour == "approach"
+        key = (tuple(np.asarray(goal, dtype=float)) if moves else None, margin, self_collision)
+        if key not in self._worlds:
+            world = advplan.CollisionWorld(self.robot, self_collision=self_collision)
+            for i, obstacle in enumerate(self.scene.obstacles):
+                at = np.array(obstacle.position) + (np.asarray(goal) if moves else 0.0)
+                world.add_obstacle(f"unseen_{i}", obstacle.grown(margin), at)
+            self._worlds[key] = world
+        return self._worlds[key]
 
     def demonstrator(self, goal: np.ndarray) -> advplan.CollisionWorld:
         """What the demonstrator plans in for a goal position: the geometry grown by the clearance."""
@@ -279,8 +287,7 @@ class SceneExperiment:
         planner.seed = seed
         planner.max_iterations *= budget
         planner.connect_first = budget > 1
-        worlds = {tuple(g): self.demonstrator(g) for g in goals}
-        problems = [advplan.PlanningProblem(worlds[tuple(g)], q.start, q.goals, goal_tolerance=loop.goal_tolerance)
+        problems = [advplan.PlanningProblem(self.demonstrator(g), q.start, q.goals, goal_tolerance=loop.goal_tolerance)
                     for q, g in zip(queries, goals)]
         return advplan.plan_many(problems, planner, threads=loop.threads)
 
@@ -313,7 +320,8 @@ class SceneExperiment:
         oracle = [float(np.mean([r.status == advplan.PlanStatus.exact for r in self.plan_seeing(q, g, advplan.derive_seed(s.seed, 5), 1)]))
                   if q else float("nan") for q, g in ((train, train_goals), (heldout, heldout_goals))]
         encoder = advplan.MotionEncoder(self.robot, list(scene.key_links), edge_step=s.edge_step)
-        naive: dict[str, list[bool]] = {}
+        heldout_real = [encoder.encode(p) for p in heldout_demos]
+        naive: dict[str, Any] = {}  # the naive training plans, encoded once, and which show the behaviour
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             held = plan(heldout)
@@ -327,19 +335,20 @@ class SceneExperiment:
                 "heldout_plan_seconds": float(sum(r.stats.time_s for r in held))}
             save_paths(folder / "heldout_paths.npz", [r.path for r in held])
             if iteration == 0:
-                naive["train"] = shown
+                naive["shown"] = shown
             weights = folder / "weights.safetensors"
             if weights.is_file():
                 network = advplan.DiscriminatorNetwork.load(str(weights))
                 planned = [r.path for r in held if len(r.path) >= 2]
-                record["d_heldout_auc"] = heldout_auc(network, [encoder.encode(p) for p in heldout_demos],
-                                                      [encoder.encode(p) for p in planned])
+                record["d_heldout_auc"] = heldout_auc(network, heldout_real, [encoder.encode(p) for p in planned])
                 # Does D rank the planner's motions by the behaviour? Its AUC on the naive training
                 # plans that show it against those that do not (NaN when all or none do).
-                naive_paths = load_paths(self.run_dir / "iteration_000" / "paths.npz")
-                naive_shown = naive.get("train") or [self.shows_behaviour(p, g) for p, g in zip(naive_paths, train_goals)]
-                record["d_behaviour_auc_naive"] = _behaviour_auc(network, encoder, naive_paths, naive_shown)
-                record["d_behaviour_auc"] = _behaviour_auc(network, encoder, [r.path for r in results], shown)
+                if "encoded" not in naive:  # a resumed run reads them from iteration 0's folder
+                    paths = load_paths(self.run_dir / "iteration_000" / "paths.npz")
+                    naive.setdefault("shown", [self.shows_behaviour(p, g) for p, g in zip(paths, train_goals)])
+                    naive["encoded"] = _encodings(encoder, paths)
+                record["d_behaviour_auc_naive"] = _behaviour_auc(network, naive["encoded"], naive["shown"])
+                record["d_behaviour_auc"] = _behaviour_auc(network, _encodings(encoder, [r.path for r in results]), shown)
             return record
 
         loop = AdversarialLoop(self.free, encoder, demonstrations, train, s.loop.for_run(s.seed), self.run_dir, evaluate,
@@ -354,14 +363,17 @@ class SceneExperiment:
         return summary
 
 
-def _behaviour_auc(network: advplan.DiscriminatorNetwork, encoder: advplan.MotionEncoder, paths: Sequence[np.ndarray],
-                   shown: Sequence[bool]) -> float:
-    keep = [i for i, p in enumerate(paths) if len(p) >= 2]
+def _encodings(encoder: advplan.MotionEncoder, paths: Sequence[np.ndarray]) -> list[np.ndarray | None]:
+    """r of each path, None where a path has fewer than two states (an unsolved plan)."""
+    return [encoder.encode(p) if len(p) >= 2 else None for p in paths]
+
+
+def _behaviour_auc(network: advplan.DiscriminatorNetwork, encodings: Sequence[np.ndarray | None], shown: Sequence[bool]) -> float:
+    keep = [i for i, x in enumerate(encodings) if x is not None]
     labels = np.array([shown[i] for i in keep], dtype=bool)
     if labels.all() or not labels.any():
         return float("nan")
-    x = np.stack([encoder.encode(paths[i]) for i in keep]).astype(np.float32)
-    return D.roc_auc(network.forward(x), labels)
+    return D.roc_auc(network.forward(np.stack([encodings[i] for i in keep]).astype(np.float32)), labels)
 
 
 # ---- the suite: every scene × seed, pooled ----
@@ -481,10 +493,7 @@ def suite_table(report: dict[str, Any]) -> str:
 
 
 def plot_suite(report: dict[str, Any], out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots.pyplot()
 
     scenes = report["scenes"]
     columns = min(4, max(1, len(scenes)))
@@ -503,10 +512,7 @@ def plot_suite(report: dict[str, Any], out: Path) -> None:
         axis.set_xlabel("iteration (0 = naive)", fontsize=8)
     axes[0][0].set_ylabel("behaviour shown (pooled)")
     axes[0][0].legend(fontsize=7, loc="lower right")
-    figure.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=110)
-    plt.close(figure)
+    plots.save(figure, out, dpi=110)
 
 
 # ---- what the tuning half chose ----
