@@ -19,12 +19,15 @@ namespace {
 /// returns one cost-to-come per prefix. Slow (the GIL, copies): for prototyping.
 class PythonCost final : public Cost {
  public:
-  PythonCost(py::function fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  PythonCost(py::function fn, std::string name, int dof) : fn_(std::move(fn)), name_(std::move(name)), dof_(dof) {
+    if (dof < 0) throw py::value_error("PythonCost: dof must be ≥ 0 (0: states of any size), got " + std::to_string(dof));
+  }
   ~PythonCost() override {
     py::gil_scoped_acquire gil;
     fn_ = py::function();
   }
   std::string name() const override { return name_; }
+  int dof() const override { return dof_; }
   void evaluate(const PrefixBatch& batch, double* out) const override {
     py::gil_scoped_acquire gil;
     py::list prefixes;
@@ -40,6 +43,7 @@ class PythonCost final : public Cost {
  private:
   py::function fn_;
   std::string name_;
+  int dof_;
 };
 
 RowMatrixXd as_goals(const ArrayD& goals, py::ssize_t dof) {
@@ -76,11 +80,13 @@ void bind_planning(py::module_& m) {
       .def_property_readonly("is_symmetric", &Cost::is_symmetric,
                              "True when an edge costs the same, to the bit, in both directions (the planner then prices it once).")
       .def_property_readonly("feature_size", &Cost::feature_size)
+      .def_property_readonly("dof", &Cost::dof,
+                             "How many joint values a state has for this cost (0: any); the planners refuse a problem "
+                             "whose robot differs.")
       .def(
           "evaluate_path",
           [](const Cost& cost, const ArrayD& path) {
-            const auto P = as_matrix(path, "path", -1);
-            return cost.evaluate_path(P, static_cast<int>(P.cols()));
+            return cost.evaluate_path(as_matrix(path, "path", cost.dof() == 0 ? -1 : cost.dof()));
           },
           py::arg("path"), "The cost of a whole path (N, dof): what a plan's reported cost must equal.");
   py::class_<JointPathLength, Cost, std::shared_ptr<JointPathLength>>(m, "JointPathLength",
@@ -114,8 +120,10 @@ forward pass per network. Combine it with path length through WeightedSumCost.)d
   py::class_<PythonCost, Cost, std::shared_ptr<PythonCost>>(m, "PythonCost", R"doc(
 A path-dependent cost written in Python, for prototyping: fn(prefixes) gets a list of (length, dof)
 arrays (each a path from the root) and returns one cost-to-come per prefix. Slow: every call takes
-the GIL and copies, so plans with it run one at a time whatever the thread count.)doc")
-      .def(py::init<py::function, std::string>(), py::arg("fn"), py::arg("name") = "python");
+the GIL and copies, so plans with it run one at a time whatever the thread count. dof: the joints
+a state has (checked against the problem's robot); 0, the default, takes any.)doc")
+      .def(py::init<py::function, std::string, int>(), py::arg("fn"), py::arg("name") = "python", py::kw_only(),
+           py::arg("dof") = 0);
 
   py::class_<RrtStarSettings>(m, "RrtStarSettings", "Settings of RrtStar; keyword arguments set fields.")
       .def(py::init([](const py::kwargs& kwargs) { return settings_from_kwargs<RrtStarSettings>(kwargs, "RrtStarSettings"); }))

@@ -209,7 +209,9 @@ TEST(KdTree, MatchesBruteForceOnRepeatedAndDegenerateNodes) {
 }
 
 #include "advplan/collision/collision_world.hpp"
+#include "advplan/planning/ompl_baseline.hpp"
 #include "advplan/planning/rrt_star.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -227,6 +229,7 @@ double prefix_length(const PrefixBatch& batch, int i) {
 class SquaredLength final : public Cost {
  public:
   std::string name() const override { return "squared_length"; }
+  int dof() const override { return 2; }  // the disk world's
   void evaluate(const PrefixBatch& batch, double* out) const override {
     for (int i = 0; i < batch.size(); ++i) out[i] = prefix_length(batch, i) * prefix_length(batch, i);
   }
@@ -240,6 +243,7 @@ class LengthPlusLonePrefixQuirk final : public Cost {
  public:
   explicit LengthPlusLonePrefixQuirk(bool bounded) : bounded_(bounded) {}
   std::string name() const override { return "length_plus_quirk"; }
+  int dof() const override { return 2; }  // the disk world's
   void evaluate(const PrefixBatch& batch, double* out) const override {
     for (int i = 0; i < batch.size(); ++i) {
       out[i] = prefix_length(batch, i) + 0.3 * (1 + std::sin(3.0 * static_cast<double>(batch.length(i)))) +
@@ -258,6 +262,7 @@ class LengthPlusLonePrefixQuirk final : public Cost {
 class UnsymmetricLength final : public Cost {
  public:
   std::string name() const override { return "unsymmetric_length"; }
+  int dof() const override { return 2; }  // the disk world's
   bool is_additive() const override { return true; }
   double edge_cost(const double* a, const double* fa, const double* b, const double* fb) const override {
     return length_.edge_cost(a, fa, b, fb);
@@ -323,7 +328,7 @@ TEST(RrtStar, PathDependentCostIsExactAfterRewiring) {
   ASSERT_EQ(result.status, PlanStatus::Exact);
   EXPECT_GT(result.stats.rewires, 0);
   EXPECT_GT(result.stats.cost_recomputations, 0);
-  EXPECT_NEAR(result.cost, cost->evaluate_path(result.path, 2), 1e-9 * result.cost);
+  EXPECT_NEAR(result.cost, cost->evaluate_path(result.path), 1e-9 * result.cost);
   for (std::size_t i = 1; i < result.cost_history.size(); ++i) {
     EXPECT_LE(result.cost_history[i].cost, result.cost_history[i - 1].cost);
   }
@@ -350,7 +355,7 @@ TEST(RrtStar, AdditiveCostMatchesFreshEvaluationAndPlanManyIsThreadIndependent) 
   for (std::size_t i = 0; i < problems.size(); ++i) {
     ASSERT_EQ(one[i].status, PlanStatus::Exact);
     EXPECT_EQ(one[i].path, four[i].path);
-    EXPECT_NEAR(one[i].cost, cost->evaluate_path(one[i].path, 2), 1e-9);
+    EXPECT_NEAR(one[i].cost, cost->evaluate_path(one[i].path), 1e-9);
   }
 }
 
@@ -416,7 +421,7 @@ TEST(RrtStar, InformedSamplingAndShortcutsKeepTheCostExact) {
     EXPECT_EQ(shortened.stats.informed_samples > 0, !path_dependent);
     EXPECT_GT(shortened.stats.shortcuts, 0);
     EXPECT_LT(shortened.cost, plain.cost);
-    EXPECT_NEAR(shortened.cost, cost->evaluate_path(shortened.path, 2), 1e-9 * shortened.cost);
+    EXPECT_NEAR(shortened.cost, cost->evaluate_path(shortened.path), 1e-9 * shortened.cost);
     EXPECT_EQ(shortened.cost_history.back().cost, shortened.cost);
     expect_valid_path(problem, shortened);
   }
@@ -488,10 +493,56 @@ TEST(RrtStar, GoalCostsChooseWhichGoalToReach) {
   const PlanResult weighed = RrtStar(settings).solve(problem);
   ASSERT_EQ(weighed.status, PlanStatus::Exact);
   EXPECT_EQ(weighed.goal_index, 0);
-  EXPECT_NEAR(weighed.cost, cost->evaluate_path(weighed.path, 2) + 0.5, 1e-9 * weighed.cost);
+  EXPECT_NEAR(weighed.cost, cost->evaluate_path(weighed.path) + 0.5, 1e-9 * weighed.cost);
   EXPECT_LE((weighed.path.row(weighed.path.rows() - 1) - problem.goals.row(0)).norm(), problem.goal_tolerance);
   problem.goal_costs = Eigen::Vector3d(0, 0, 0);
   EXPECT_THROW(RrtStar(settings).solve(problem), std::invalid_argument);
   problem.goal_costs = Eigen::Vector2d(0, -1);
   EXPECT_THROW(RrtStar(settings).solve(problem), std::invalid_argument);
+}
+
+TEST(RrtStar, ACostOfAnotherDimensionOrRobotIsRefused) {
+  // The 7-joint human arm planned with JointPathLength(3) summed three joints silently, and with
+  // JointPathLength(12) read past every state's end; both planners now refuse either, naming the
+  // sizes, and a cost that runs forward kinematics on another robot with as many joints.
+  auto arm = std::make_shared<const RobotModel>(test::load_human_arm());
+  auto world = std::make_shared<CollisionWorld>(arm);
+  PlanningProblem problem;
+  problem.world = world;
+  problem.start = Eigen::VectorXd::Zero(7);
+  problem.goals = RowMatrixXd::Constant(1, 7, 0.3);
+  RrtStarSettings settings;
+  settings.max_iterations = 50;
+  auto message_of = [&](std::shared_ptr<const Cost> cost) {
+    problem.cost = std::move(cost);
+    try {
+      RrtStar(settings).solve(problem);
+    } catch (const std::invalid_argument& error) {
+      try {
+        solve_with_ompl(problem, settings, OmplPlanner::RRTstar);
+      } catch (const std::invalid_argument& ompl_error) {
+        EXPECT_EQ(std::string(error.what()), std::string(ompl_error.what()));
+        return std::string(error.what());
+      }
+      ADD_FAILURE() << "the OMPL baseline accepted what RrtStar refused: " << error.what();
+      return std::string(error.what());
+    }
+    return std::string();
+  };
+  for (int dof : {3, 12}) {
+    const std::string message = message_of(std::make_shared<JointPathLength>(dof));
+    EXPECT_NE(message.find("expected 7, got " + std::to_string(dof)), std::string::npos) << message;
+  }
+  auto hand = std::make_shared<CartesianPathLength>(arm, std::vector<std::string>{"hand"});
+  EXPECT_THROW(WeightedSumCost({{1.0, std::make_shared<JointPathLength>(12)}, {0.5, hand}}), std::invalid_argument);
+  EXPECT_EQ(message_of(std::make_shared<WeightedSumCost>(
+                std::vector<std::pair<double, std::shared_ptr<const Cost>>>{{1.0, std::make_shared<JointPathLength>(7)}, {0.5, hand}})),
+            "");
+  auto iiwa = std::make_shared<const RobotModel>(test::load_iiwa());
+  const std::string other = message_of(std::make_shared<CartesianPathLength>(iiwa, std::vector<std::string>{"lbr_iiwa_link_7"}));
+  EXPECT_NE(other.find("robot '" + iiwa->name() + "'"), std::string::npos) << other;
+  EXPECT_NE(other.find("the problem's robot is '" + arm->name() + "'"), std::string::npos) << other;
+  const RowMatrixXd path = RowMatrixXd::Zero(2, 7);
+  EXPECT_THROW(JointPathLength(12).evaluate_path(path), std::invalid_argument);
+  EXPECT_THROW(JointPathLength(0), std::invalid_argument);
 }

@@ -299,3 +299,37 @@ def test_a_continuous_joint_is_refused_by_both_planners(tmp_path: Path) -> None:
     for plan in (advplan.RrtStar().solve, lambda p: advplan.ompl_plan(p, advplan.RrtStarSettings())):
         with pytest.raises(ValueError, match="joint 'spin' is continuous; the planners treat joints as intervals"):
             plan(problem)
+
+
+def test_a_cost_of_another_dimension_or_robot_is_refused(arm, world, shared_data: Path, tmp_path: Path) -> None:
+    """The README's query with a JointPathLength of 3 joints summed three of the arm's seven in
+    silence, and one of 12 read past every state's end: both planners now refuse them, as they do
+    a DiscriminatorCost whose encoder runs forward kinematics on another robot."""
+    start, goal = np.zeros(7), np.full(7, 0.3)
+    hand = advplan.CartesianPathLength(arm, ["hand"])
+    for dof in (3, 12):
+        cost = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(dof)), (0.5, advplan.PythonCost(lambda p: [0.0] * len(p)))])
+        assert cost.dof == dof
+        problem = advplan.PlanningProblem(world, start, goal, cost=cost)
+        for plan in (advplan.RrtStar().solve, lambda p: advplan.ompl_plan(p, advplan.RrtStarSettings())):
+            with pytest.raises(ValueError, match=rf"term 0: cost 'joint_path_length' measures states of {dof} joints, the robot "
+                                                 rf"'human_arm' has 7 \(expected 7, got {dof}\)"):
+                plan(problem)
+        with pytest.raises(ValueError, match="measures states of 7 joints, an earlier term of"):
+            advplan.WeightedSumCost([(1.0, advplan.JointPathLength(dof)), (0.5, hand)])
+    with pytest.raises(ValueError, match="path: expected shape"):
+        advplan.JointPathLength(12).evaluate_path(np.zeros((2, 7)))
+    with pytest.raises(ValueError, match="dof must be at least 1"):
+        advplan.JointPathLength(0)
+    panda = advplan.panda(shared_data / "robots" / "panda", collision="primitives")
+    encoder = advplan.MotionEncoder(panda, ["panda_link2", "panda_link4", "panda_link7"])
+    weights = D.export_discriminator(D.Discriminator(), tmp_path / "panda.safetensors", key_links=encoder.key_links)
+    learned = advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(weights)))
+    for cost, who in ((advplan.CartesianPathLength(panda, ["panda_link7"]), "cost 'cartesian_path_length'"),
+                      (learned, r"cost 'discriminator' \(its encoder\)")):
+        with pytest.raises(ValueError, match=who + r" runs forward kinematics on robot 'panda' \(7 joints: panda_joint1, .*\), "
+                                                   r"the problem's robot is 'human_arm' \(7 joints: "):
+            advplan.RrtStar().solve(advplan.PlanningProblem(world, start, goal, cost=cost))
+    assert advplan.PythonCost(lambda p: [0.0] * len(p), dof=7).dof == 7
+    with pytest.raises(ValueError, match="cost 'python' measures states of 5 joints"):
+        advplan.RrtStar().solve(advplan.PlanningProblem(world, start, goal, cost=advplan.PythonCost(lambda p: [0.0] * len(p), dof=5)))

@@ -8,6 +8,29 @@ namespace advplan {
 
 void Cost::compute_features(const double*, double*) const {}
 
+void Cost::check_robot(const RobotModel& robot) const {
+  if (dof() != 0 && dof() != robot.dof()) {
+    throw std::invalid_argument("cost '" + name() + "' measures states of " + std::to_string(dof()) + " joints, the robot '" +
+                                robot.name() + "' has " + std::to_string(robot.dof()) + " (expected " +
+                                std::to_string(robot.dof()) + ", got " + std::to_string(dof()) + ")");
+  }
+}
+
+void check_same_joints(const RobotModel& cost_robot, const RobotModel& robot, const std::string& who) {
+  if (&cost_robot == &robot) return;
+  const auto ours = cost_robot.joint_names();
+  const auto theirs = robot.joint_names();
+  if (ours == theirs) return;
+  auto list = [](const std::vector<std::string>& names) {
+    std::string text;
+    for (const auto& name : names) text += (text.empty() ? "" : ", ") + name;
+    return text;
+  };
+  throw std::invalid_argument(who + " runs forward kinematics on robot '" + cost_robot.name() + "' (" +
+                              std::to_string(ours.size()) + " joints: " + list(ours) + "), the problem's robot is '" +
+                              robot.name() + "' (" + std::to_string(theirs.size()) + " joints: " + list(theirs) + ")");
+}
+
 double Cost::edge_cost(const double*, const double*, const double*, const double*) const {
   throw std::logic_error("cost '" + name() + "' is not additive: it has no edge cost");
 }
@@ -22,10 +45,12 @@ void Cost::evaluate(const PrefixBatch& batch, double* out) const {
   }
 }
 
-double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, int dof) const {
-  if (path.cols() != dof) {
-    throw std::invalid_argument("path has " + std::to_string(path.cols()) + " columns, expected " + std::to_string(dof));
+double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path) const {
+  if (dof() != 0 && path.cols() != dof()) {
+    throw std::invalid_argument("cost '" + name() + "': path has " + std::to_string(path.cols()) + " columns, expected " +
+                                std::to_string(dof()));
   }
+  const int dof = static_cast<int>(path.cols());
   if (path.rows() == 0) throw std::invalid_argument("path is empty");
   if (!path.allFinite()) throw std::invalid_argument("path contains NaN or infinity");
   PrefixBatch batch(dof, feature_size());
@@ -41,6 +66,10 @@ double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, int dof) c
   return cost;
 }
 
+JointPathLength::JointPathLength(int dof) : dof_(dof) {
+  if (dof < 1) throw std::invalid_argument("JointPathLength: dof must be at least 1, got " + std::to_string(dof));
+}
+
 double JointPathLength::edge_cost(const double* a, const double*, const double* b, const double*) const {
   double squared = 0.0;
   for (int i = 0; i < dof_; ++i) squared += (b[i] - a[i]) * (b[i] - a[i]);
@@ -52,6 +81,11 @@ CartesianPathLength::CartesianPathLength(std::shared_ptr<const RobotModel> robot
   if (!robot_) throw std::invalid_argument("CartesianPathLength: robot is null");
   if (links.empty()) throw std::invalid_argument("CartesianPathLength: no links given");
   for (const auto& link : links) links_.push_back(robot_->link_index(link));
+}
+
+void CartesianPathLength::check_robot(const RobotModel& robot) const {
+  Cost::check_robot(robot);
+  check_same_joints(*robot_, robot, "cost 'cartesian_path_length'");
 }
 
 void CartesianPathLength::compute_features(const double* state, double* out) const {
@@ -75,6 +109,23 @@ WeightedSumCost::WeightedSumCost(std::vector<std::pair<double, std::shared_ptr<c
     feature_offsets_.push_back(feature_size_);
     feature_size_ += term->feature_size();
     additive_ = additive_ && term->is_additive();
+    if (term->dof() == 0) continue;
+    if (dof_ != 0 && term->dof() != dof_) {
+      throw std::invalid_argument("WeightedSumCost: term " + std::to_string(feature_offsets_.size() - 1) + " ('" + term->name() +
+                                  "') measures states of " + std::to_string(term->dof()) + " joints, an earlier term of " +
+                                  std::to_string(dof_));
+    }
+    dof_ = term->dof();
+  }
+}
+
+void WeightedSumCost::check_robot(const RobotModel& robot) const {
+  for (std::size_t t = 0; t < terms_.size(); ++t) {
+    try {
+      terms_[t].second->check_robot(robot);
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("WeightedSumCost term " + std::to_string(t) + ": " + error.what());
+    }
   }
 }
 

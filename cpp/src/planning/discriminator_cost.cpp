@@ -34,6 +34,11 @@ DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encode
   }
 }
 
+void DiscriminatorCost::check_robot(const RobotModel& robot) const {
+  Cost::check_robot(robot);
+  check_same_joints(*encoder_->robot(), robot, "cost 'discriminator' (its encoder)");
+}
+
 void DiscriminatorCost::check(const DiscriminatorNetwork& network) const {
   if (network.samples() != encoder_->samples() || network.width() != encoder_->width()) {
     throw std::invalid_argument("DiscriminatorCost: the network takes " + std::to_string(network.samples()) + " × " +

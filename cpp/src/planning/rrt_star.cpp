@@ -464,7 +464,7 @@ void Solver::check_tree(long long iteration) {
     tree_.path_to(n, path);
     RowMatrixXd states(static_cast<Eigen::Index>(path.size()), dof_);
     for (std::size_t i = 0; i < path.size(); ++i) states.row(static_cast<Eigen::Index>(i)) = tree_.q(path[i]).transpose();
-    const double fresh = cost_->evaluate_path(states, dof_);
+    const double fresh = cost_->evaluate_path(states);
     // Within float32 rounding: a network scores a prefix in a batch of others here and alone
     // there, and its last layer sums in another order then (Eigen's GEMM vs. GEMV). A stale or
     // misattributed cost is off by far more.
@@ -949,7 +949,7 @@ void Solver::shortcut() {
     double cost;
     {
       ScopedTimer cost_timer(result_.stats.time_cost_s);
-      cost = cost_->evaluate_path(candidate, dof_);
+      cost = cost_->evaluate_path(candidate);
     }
     ++result_.stats.cost_evaluations;
     cost += goal_cost(result_.goal_index);  // a shortcut keeps the path's end, and so its goal
@@ -1127,6 +1127,13 @@ void check_planning_input(const PlanningProblem& problem, const RrtStarSettings&
   if (!problem.goals.allFinite()) throw std::invalid_argument("PlanningProblem: goals contain NaN or infinity");
   if (!std::isfinite(problem.goal_tolerance) || problem.goal_tolerance < 0) {
     throw std::invalid_argument("PlanningProblem: goal_tolerance must be non-negative and finite");
+  }
+  if (problem.cost) {
+    try {
+      problem.cost->check_robot(robot);
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument(std::string("PlanningProblem: ") + error.what());
+    }
   }
   if (problem.goal_costs.size() != 0) {
     if (problem.goal_costs.size() != problem.goals.rows()) {

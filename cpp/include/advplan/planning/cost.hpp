@@ -65,6 +65,14 @@ class Cost {
   virtual ~Cost() = default;
   virtual std::string name() const = 0;
 
+  /// How many joint values a state has for this cost; 0 when it takes states of any size (it only
+  /// compares states as a whole, e.g. a PythonCost given no dof). A cost never reads past dof().
+  virtual int dof() const = 0;
+  /// Throws std::invalid_argument, naming what differs, unless the cost measures states of this
+  /// robot: its dof() (unless 0), and for costs that run forward kinematics, a robot with the same
+  /// active joints. Both planners call it on every problem (check_planning_input).
+  virtual void check_robot(const RobotModel& robot) const;
+
   /// Values the cost wants per state (e.g. key-point positions), computed once per tree node.
   virtual int feature_size() const { return 0; }
   virtual void compute_features(const double* state, double* out) const;
@@ -83,8 +91,9 @@ class Cost {
   /// edge costs (for additive costs).
   virtual void evaluate(const PrefixBatch& batch, double* out) const;
 
-  /// The cost of one whole path (N × dof): computes features, then evaluate.
-  double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, int dof) const;
+  /// The cost of one whole path (N × dof(), or N × any for a cost of dof() 0): computes features,
+  /// then evaluate. Throws std::invalid_argument for a path of another width, empty or not finite.
+  double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path) const;
 
   /// A c ≥ 0 with cost(path) ≥ c · (joint-space length of the path) for every path; 0 when no such
   /// bound is known. With c > 0 the planner, once it has a solution, samples only where a cheaper
@@ -97,8 +106,10 @@ class Cost {
 /// Length of the path in joint space: Σ ‖s_{i+1} − s_i‖₂ (radians, metres for prismatic joints).
 class JointPathLength final : public Cost {
  public:
-  explicit JointPathLength(int dof) : dof_(dof) {}
+  /// dof ≥ 1: the number of joints summed (the robot's, which the planners check).
+  explicit JointPathLength(int dof);
   std::string name() const override { return "joint_path_length"; }
+  int dof() const override { return dof_; }
   bool is_additive() const override { return true; }
   double edge_cost(const double* a, const double*, const double* b, const double*) const override;
   bool is_symmetric() const override { return true; }  ///< (b_i − a_i)² = (a_i − b_i)², summed in one order
@@ -115,6 +126,8 @@ class CartesianPathLength final : public Cost {
  public:
   CartesianPathLength(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& links);
   std::string name() const override { return "cartesian_path_length"; }
+  int dof() const override { return robot_->dof(); }
+  void check_robot(const RobotModel& robot) const override;
   int feature_size() const override { return 3 * static_cast<int>(links_.size()); }
   void compute_features(const double* state, double* out) const override;
   bool is_additive() const override { return true; }
@@ -131,8 +144,11 @@ class CartesianPathLength final : public Cost {
 /// length bound is Σ weight_i · (term_i's bound).
 class WeightedSumCost final : public Cost {
  public:
+  /// Throws std::invalid_argument when two terms measure states of different sizes.
   explicit WeightedSumCost(std::vector<std::pair<double, std::shared_ptr<const Cost>>> terms);
   std::string name() const override;
+  int dof() const override { return dof_; }  ///< the terms' (0 when every term takes any size)
+  void check_robot(const RobotModel& robot) const override;
   int feature_size() const override { return feature_size_; }
   void compute_features(const double* state, double* out) const override;
   bool is_additive() const override { return additive_; }
@@ -147,7 +163,14 @@ class WeightedSumCost final : public Cost {
   std::vector<std::pair<double, std::shared_ptr<const Cost>>> terms_;
   std::vector<int> feature_offsets_;
   int feature_size_ = 0;
+  int dof_ = 0;
   bool additive_ = true;
 };
+
+/// Throws std::invalid_argument unless `cost_robot` (the robot a cost runs forward kinematics on)
+/// has the same active joints, in order, as `robot` (the problem's): a model loaded twice, or with
+/// other collision geometry, passes; another arm with as many joints does not. `who` starts the
+/// message.
+void check_same_joints(const RobotModel& cost_robot, const RobotModel& robot, const std::string& who);
 
 }  // namespace advplan

@@ -28,6 +28,9 @@ class DiscriminatorCost final : public Cost {
                     std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi = Phi::NegLog);
 
   std::string name() const override { return "discriminator"; }
+  int dof() const override { return encoder_->robot()->dof(); }
+  /// Also refuses a problem whose robot is not the encoder's (other joints), naming both.
+  void check_robot(const RobotModel& robot) const override;
   int feature_size() const override { return 3 * encoder_->num_key_points(); }
   void compute_features(const double* state, double* out) const override { encoder_->key_points_of(state, out); }
   void evaluate(const PrefixBatch& batch, double* out) const override;
