@@ -84,6 +84,7 @@ bench: setup
 	$(PY) benchmarks/discriminator.py
 	$(PY) benchmarks/builds.py
 	$(PY) benchmarks/mocap_database.py --single
+	$(PY) benchmarks/stopping.py
 
 setup: system-deps $(VENV)/.installed
 

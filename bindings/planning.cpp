@@ -7,7 +7,11 @@
 #include "advplan/planning/rrt_star.hpp"
 #include "numpy_io.hpp"
 
+#include <atomic>
+#include <chrono>
+#include <memory>
 #include <optional>
+#include <thread>
 
 namespace py = pybind11;
 using namespace advplan;
@@ -45,6 +49,68 @@ class PythonCost final : public Cost {
   std::string name_;
   int dof_;
 };
+
+/// A flag any thread may raise to stop the plans it was given to (Python's StopToken).
+class StopToken {
+ public:
+  void stop() { stopped_ = true; }
+  bool stopped() const { return stopped_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<bool> stopped_{false};
+};
+
+/// The stop condition of a plan called from Python: the caller's StopToken, and Ctrl-C. Python runs
+/// signal handlers only in the main thread, with the GIL; the planners release the GIL, so the
+/// thread that called (the one that polls in plan_many as well) takes it back every 20 ms to run
+/// them. A handler that raises (KeyboardInterrupt) stops the plan; rethrow() then raises it.
+/// Made, and rethrow() called, with the GIL held.
+class InterruptWatch {
+ public:
+  explicit InterruptWatch(std::shared_ptr<StopToken> token) : token_(std::move(token)) {}
+
+  StopCondition condition() {
+    return [this] {
+      if (interrupted_.load(std::memory_order_relaxed) || (token_ && token_->stopped())) return true;
+      if (std::this_thread::get_id() != caller_) return false;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_check_ < std::chrono::milliseconds(20)) return false;
+      last_check_ = now;
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() == 0) return false;
+      error_.emplace();  // takes the raised exception out of Python's error indicator
+      interrupted_ = true;
+      return true;
+    };
+  }
+  void rethrow() {
+    if (error_) {
+      py::error_already_set error = std::move(*error_);
+      error_.reset();
+      throw error;
+    }
+  }
+
+ private:
+  std::shared_ptr<StopToken> token_;
+  std::thread::id caller_ = std::this_thread::get_id();
+  std::chrono::steady_clock::time_point last_check_ = std::chrono::steady_clock::now();
+  std::atomic<bool> interrupted_{false};
+  std::optional<py::error_already_set> error_;
+};
+
+/// Runs `plan` with the GIL released under an InterruptWatch, then raises what a signal handler raised.
+template <typename Plan>
+auto interruptible(const std::shared_ptr<StopToken>& token, Plan&& plan) {
+  InterruptWatch watch(token);
+  const StopCondition stop = watch.condition();
+  auto result = [&] {
+    py::gil_scoped_release release;
+    return plan(stop);
+  }();
+  watch.rethrow();
+  return result;
+}
 
 RowMatrixXd as_goals(const ArrayD& goals, py::ssize_t dof) {
   if (goals.ndim() == 1) return RowMatrixXd(as_vector(goals, "goals", dof).transpose());
@@ -174,7 +240,16 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
       .value("time_limit", PlanStatus::TimeLimit)
       .value("iteration_limit", PlanStatus::IterationLimit)
       .value("approximate", PlanStatus::Approximate)
-      .value("exact", PlanStatus::Exact);
+      .value("exact", PlanStatus::Exact)
+      .value("stopped", PlanStatus::Stopped);
+  py::class_<StopToken, std::shared_ptr<StopToken>>(m, "StopToken", R"doc(
+Stops the plans it is passed to (RrtStar.solve, plan_many, ompl_plan) from any thread: stop() makes
+each return what it has found within an iteration (PlanResult.stopped; status 'stopped' without a
+solution), and plan_many start no further query. Ctrl-C stops a plan without one, and raises
+KeyboardInterrupt.)doc")
+      .def(py::init<>())
+      .def("stop", &StopToken::stop, "Ask the plans to stop (thread-safe; for good).")
+      .def_property_readonly("stopped", &StopToken::stopped);
   py::class_<PlanStats>(m, "PlanStats")
       .def_readonly("iterations", &PlanStats::iterations)
       .def_readonly("nodes", &PlanStats::nodes)
@@ -232,6 +307,9 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
       .def_property_readonly("path", [](const PlanResult& r) { return r.path; }, "(N, dof), start first; empty without a solution.")
       .def_readonly("cost", &PlanResult::cost)
       .def_readonly("goal_index", &PlanResult::goal_index, "Row of the goal set reached, or -1.")
+      .def_readonly("stopped", &PlanResult::stopped,
+                    "True when a StopToken (or Ctrl-C) ended the search before its budget: the path, if any, is the "
+                    "best found so far.")
       .def_readonly("stats", &PlanResult::stats)
       .def_property_readonly("cost_history", [](const PlanResult& r) { return history_array(r.cost_history); },
                              "(M, 3): iteration, seconds, best cost, at each improvement.")
@@ -239,13 +317,13 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
           [](const PlanResult& r) {
             std::vector<std::tuple<long long, double, double>> history;
             for (const auto& h : r.cost_history) history.emplace_back(h.iteration, h.time_s, h.cost);
-            return py::make_tuple(static_cast<int>(r.status), r.path, r.cost, r.goal_index, r.stats, history);
+            return py::make_tuple(static_cast<int>(r.status), r.path, r.cost, r.goal_index, r.stats, history, r.stopped);
           },
           [](const py::tuple& t) {
-            if (t.size() != 6) throw py::value_error("PlanResult: bad pickled state");
+            if (t.size() != 7) throw py::value_error("PlanResult: bad pickled state");
             PlanResult r;
             const int status = t[0].cast<int>();
-            if (status < 0 || status > static_cast<int>(PlanStatus::Exact)) throw py::value_error("PlanResult: bad pickled status");
+            if (status < 0 || status > static_cast<int>(PlanStatus::Stopped)) throw py::value_error("PlanResult: bad pickled status");
             r.status = static_cast<PlanStatus>(status);
             r.path = t[1].cast<RowMatrixXd>();
             r.cost = t[2].cast<double>();
@@ -254,6 +332,7 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
             for (const auto& [iteration, time_s, cost] : t[5].cast<std::vector<std::tuple<long long, double, double>>>()) {
               r.cost_history.push_back({iteration, time_s, cost});
             }
+            r.stopped = t[6].cast<bool>();
             return r;
           }))
       .def("__repr__", [](const PlanResult& r) {
@@ -289,25 +368,31 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
       .def_property_readonly("settings", &RrtStar::settings)
       .def(
           "solve",
-          [](const RrtStar& planner, const PlanningProblem& problem) {
-            py::gil_scoped_release release;
-            return planner.solve(problem);
+          [](const RrtStar& planner, const PlanningProblem& problem, const std::shared_ptr<StopToken>& stop) {
+            return interruptible(stop, [&](const StopCondition& condition) { return planner.solve(problem, condition); });
           },
-          py::arg("problem"));
+          py::arg("problem"), py::kw_only(), py::arg("stop") = nullptr,
+          "Plans one query. stop: a StopToken that ends the search early (it returns what it has); Ctrl-C raises "
+          "KeyboardInterrupt within about 20 ms.");
   m.def(
       "plan_many",
       [](const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings, int threads,
-         std::uint64_t first_index) {
-        py::gil_scoped_release release;
-        return plan_many(problems, settings, threads, first_index);
+         std::uint64_t first_index, const std::shared_ptr<StopToken>& stop) {
+        return interruptible(stop, [&](const StopCondition& condition) {
+          return plan_many(problems, settings, threads, first_index, condition);
+        });
       },
-      py::arg("problems"), py::arg("settings"), py::arg("threads") = 2, py::arg("first_index") = 0,
+      py::arg("problems"), py::arg("settings"), py::arg("threads") = 2, py::arg("first_index") = 0, py::kw_only(),
+      py::arg("stop") = nullptr,
       "Plans every problem on `threads` threads; query i is seeded with derive_seed(settings.seed, first_index + i), so "
-      "results depend neither on the thread count nor on how a list of queries is split into calls.");
+      "results depend neither on the thread count nor on how a list of queries is split into calls. stop: a StopToken "
+      "(running queries return what they have, the rest come back 'stopped'); Ctrl-C raises KeyboardInterrupt within "
+      "about 20 ms.");
   m.def("derive_seed", &derive_seed, py::arg("base_seed"), py::arg("index"));
   m.def(
       "ompl_plan",
-      [](const PlanningProblem& problem, const RrtStarSettings& settings, const std::string& planner) {
+      [](const PlanningProblem& problem, const RrtStarSettings& settings, const std::string& planner,
+         const std::shared_ptr<StopToken>& stop) {
         OmplPlanner which = OmplPlanner::RRTstar;
         bool known = false;
         for (auto p : {OmplPlanner::RRTstar, OmplPlanner::BITstar, OmplPlanner::RRTConnect}) {
@@ -317,10 +402,9 @@ a state has (checked against the problem's robot); 0, the default, takes any.)do
           }
         }
         if (!known) throw py::value_error("planner must be 'rrtstar', 'bitstar' or 'rrtconnect', got '" + planner + "'");
-        py::gil_scoped_release release;
-        return solve_with_ompl(problem, settings, which);
+        return interruptible(stop, [&](const StopCondition& condition) { return solve_with_ompl(problem, settings, which, condition); });
       },
-      py::arg("problem"), py::arg("settings"), py::arg("planner") = "rrtstar",
+      py::arg("problem"), py::arg("settings"), py::arg("planner") = "rrtstar", py::kw_only(), py::arg("stop") = nullptr,
       "The same problem solved by an OMPL planner (path length only): 'rrtstar' (the yardstick and the paper's naive "
       "planner), 'bitstar', or 'rrtconnect' (a first solution, then OMPL's path simplification for the rest of the budget).");
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -545,4 +546,36 @@ TEST(RrtStar, ACostOfAnotherDimensionOrRobotIsRefused) {
   const RowMatrixXd path = RowMatrixXd::Zero(2, 7);
   EXPECT_THROW(JointPathLength(12).evaluate_path(path), std::invalid_argument);
   EXPECT_THROW(JointPathLength(0), std::invalid_argument);
+}
+
+TEST(RrtStar, AStopConditionEndsTheSearchWithWhatItHas) {
+  RrtStarSettings settings = disk_settings();
+  settings.max_iterations = 1'000'000;
+  settings.shortcut_attempts = 50;
+  // Stops on its 400th poll: the disk problem is solved by then (it is, in about 100 iterations).
+  std::atomic<int> polls{0};
+  const StopCondition after_400 = [&] { return ++polls >= 400; };
+  const PlanResult stopped = RrtStar(settings).solve(disk_problem(nullptr), after_400);
+  EXPECT_TRUE(stopped.stopped);
+  ASSERT_EQ(stopped.status, PlanStatus::Exact);
+  EXPECT_EQ(stopped.stats.iterations, 399);
+  EXPECT_EQ(stopped.stats.shortcuts, 0);  // a stopped search returns at once
+  EXPECT_NEAR(stopped.cost, JointPathLength(2).evaluate_path(stopped.path), 1e-9 * stopped.cost);
+  // Stopped before a solution: status Stopped, no path.
+  const PlanResult at_once = RrtStar(settings).solve(disk_problem(nullptr), [] { return true; });
+  EXPECT_EQ(at_once.status, PlanStatus::Stopped);
+  EXPECT_TRUE(at_once.stopped && at_once.path.rows() == 0 && at_once.stats.iterations == 0);
+  // plan_many: the first stop is heard by every thread; queries not yet started come back Stopped.
+  std::vector<PlanningProblem> problems(8, disk_problem(nullptr));
+  polls = 0;
+  const auto results = plan_many(problems, settings, 2, 0, after_400);
+  int never_started = 0;
+  for (const PlanResult& result : results) {
+    EXPECT_TRUE(result.stopped);
+    never_started += result.stats.iterations == 0 && result.status == PlanStatus::Stopped;
+  }
+  EXPECT_GE(never_started, 6);
+  // An unstopped search is not marked.
+  settings.max_iterations = 300;
+  EXPECT_FALSE(RrtStar(settings).solve(disk_problem(nullptr), [] { return false; }).stopped);
 }

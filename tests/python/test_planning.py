@@ -1,6 +1,13 @@
 from __future__ import annotations
 
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+import time
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -380,3 +387,71 @@ def test_goal_costs_weigh_which_goal_is_reached(maze) -> None:
         advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goals, goal_costs=np.array([0.0, -1.0])))
     with pytest.raises(ValueError, match="goal_costs are not supported by the OMPL baseline"):
         advplan.ompl_plan(advplan.PlanningProblem(world, start, goals, goal_costs=np.zeros(2)), settings)
+
+
+def _endless(world: advplan.CollisionWorld, queries: int = 1) -> tuple[list[advplan.PlanningProblem], advplan.RrtStarSettings]:
+    """Free-space arm queries under a 60 s budget: RRT* keeps improving until something stops it."""
+    rng = np.random.default_rng(3)
+    robot = world.robot
+    problems = [advplan.PlanningProblem(world, *rng.uniform(0.5 * robot.lower_limits, 0.5 * robot.upper_limits, (2, robot.dof)))
+                for _ in range(queries)]
+    return problems, advplan.RrtStarSettings(max_iterations=10**9, max_time_s=60.0, seed=1)
+
+
+def test_a_stop_token_ends_plans_and_they_return_what_they_have(arm: advplan.RobotModel) -> None:
+    world = advplan.CollisionWorld(arm)
+    problems, settings = _endless(world, queries=5)
+    for plan in (lambda stop: [advplan.RrtStar(settings).solve(problems[0], stop=stop)],
+                 lambda stop: [advplan.ompl_plan(problems[0], settings, "rrtstar", stop=stop)],
+                 lambda stop: advplan.plan_many(problems, settings, threads=2, stop=stop)):
+        token = advplan.StopToken()
+        timer = threading.Timer(0.5, token.stop)
+        started = time.perf_counter()
+        timer.start()
+        results = plan(token)
+        elapsed = time.perf_counter() - started
+        timer.join()
+        assert token.stopped and elapsed < 30, elapsed  # the budget is 60 s
+        assert results[0].stopped and results[0].status == advplan.PlanStatus.exact and len(results[0].path) >= 2
+        # plan_many's first two queries were running; the other three were never started.
+        for result in results[2:]:
+            assert result.stopped and result.status == advplan.PlanStatus.stopped and result.stats.iterations == 0
+        assert pickle.loads(pickle.dumps(results[-1])).stopped == results[-1].stopped
+    # A token stopped before the call: no query runs; without a solution the status says why.
+    token = advplan.StopToken()
+    token.stop()
+    unsolved = advplan.RrtStar(settings).solve(problems[0], stop=token)
+    assert unsolved.status == advplan.PlanStatus.stopped and unsolved.stopped and unsolved.stats.iterations == 0
+    assert not advplan.RrtStar(advplan.RrtStarSettings(max_iterations=200)).solve(problems[0]).stopped
+
+
+@pytest.mark.parametrize("call", ["solve", "plan_many", "ompl_plan"])
+def test_ctrl_c_interrupts_a_plan_promptly(call: str, tmp_path) -> None:
+    """SIGINT 1 s into a 60 s plan: KeyboardInterrupt, long before the budget (it came after the
+    whole budget before: the planners held no signal check)."""
+    script = tmp_path / "plan.py"
+    script.write_text(f"""
+import sys, time
+import advplan
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from test_planning import _endless
+problems, settings = _endless(advplan.CollisionWorld(advplan.human_arm()), queries=4)
+calls = dict(solve=lambda: advplan.RrtStar(settings).solve(problems[0]),
+             plan_many=lambda: advplan.plan_many(problems, settings, threads=2),
+             ompl_plan=lambda: advplan.ompl_plan(problems[0], settings))
+print("planning", flush=True)
+started = time.perf_counter()
+try:
+    calls[{call!r}]()
+except KeyboardInterrupt:
+    print(f"interrupted after {{time.perf_counter() - started:.3f}} s", flush=True)
+""")
+    child = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "planning"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    child.send_signal(signal.SIGINT)
+    out, _ = child.communicate(timeout=50)
+    latency = time.perf_counter() - sent
+    assert child.returncode == 0 and out.startswith("interrupted after"), out
+    assert latency < 20, latency  # the budget is 60 s; benchmarks/core.py measures the latency itself

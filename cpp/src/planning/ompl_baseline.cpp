@@ -49,7 +49,8 @@ RowMatrixXd to_matrix(const og::PathGeometric& path, int dof) {
 
 }  // namespace
 
-PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings& settings, OmplPlanner which) {
+PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings& settings, OmplPlanner which,
+                           const StopCondition& stop) {
   check_planning_input(problem, settings);
   if (problem.goal_costs.size() != 0) {
     throw std::invalid_argument("PlanningProblem: goal_costs are not supported by the OMPL baseline (its goal set is "
@@ -136,8 +137,10 @@ PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings
   planner->setup();
   const double budget = std::isfinite(settings.max_time_s) ? settings.max_time_s : 1e9;
   ob::IterationTerminationCondition iteration_limit(static_cast<unsigned>(std::min<long long>(settings.max_iterations, UINT_MAX)));
-  const ob::PlannerTerminationCondition ptc =
-      ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(budget), iteration_limit);
+  bool stopped = false;
+  const ob::PlannerTerminationCondition caller_stop([&] { return stopped = stopped || (stop && stop()); });
+  const ob::PlannerTerminationCondition ptc = ob::plannerOrTerminationCondition(
+      ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(budget), iteration_limit), caller_stop);
   const ob::PlannerStatus status = planner->solve(ptc);
   ob::PlannerData data(si);
   planner->getPlannerData(data);
@@ -150,7 +153,9 @@ PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings
     case ob::PlannerStatus::EXACT_SOLUTION: result.status = PlanStatus::Exact; break;
     case ob::PlannerStatus::APPROXIMATE_SOLUTION: result.status = PlanStatus::Approximate; break;
     default:
-      result.status = result.stats.iterations >= settings.max_iterations ? PlanStatus::IterationLimit : PlanStatus::TimeLimit;
+      result.status = stopped                                               ? PlanStatus::Stopped
+                      : result.stats.iterations >= settings.max_iterations ? PlanStatus::IterationLimit
+                                                                            : PlanStatus::TimeLimit;
       break;
   }
   if (result.status == PlanStatus::Exact || (result.status == PlanStatus::Approximate && settings.approximate_solutions)) {
@@ -159,7 +164,8 @@ PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings
       // RRTConnect reports no cost; its first solution, then OMPL's simplification in the time left.
       result.cost_history.push_back({result.stats.iterations, seconds_since(t0), path.length()});
       og::PathSimplifier simplifier(si, pdef->getGoal());
-      simplifier.simplify(path, ob::timedPlannerTerminationCondition(std::max(0.0, budget - seconds_since(t0))));
+      simplifier.simplify(path, ob::plannerOrTerminationCondition(
+                                    ob::timedPlannerTerminationCondition(std::max(0.0, budget - seconds_since(t0))), caller_stop));
       result.cost_history.push_back({result.stats.iterations, seconds_since(t0), path.length()});
     }
     result.path = to_matrix(path, dof);
@@ -173,8 +179,9 @@ PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings
       }
     }
   } else if (result.status == PlanStatus::Approximate) {
-    result.status = PlanStatus::TimeLimit;
+    result.status = stopped ? PlanStatus::Stopped : PlanStatus::TimeLimit;
   }
+  result.stopped = stopped;  // also when it stopped the simplifier
   result.stats.time_s = seconds_since(t0);
   result.stats.states_checked = states_checked;
   result.stats.time_collision_s = time_collision_s;

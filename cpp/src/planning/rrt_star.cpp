@@ -29,6 +29,7 @@ const char* to_string(PlanStatus status) {
     case PlanStatus::IterationLimit: return "iteration_limit";
     case PlanStatus::Approximate: return "approximate";
     case PlanStatus::Exact: return "exact";
+    case PlanStatus::Stopped: return "stopped";
   }
   return "unknown";
 }
@@ -135,9 +136,10 @@ struct Tree {
 
 class Solver {
  public:
-  Solver(const RrtStarSettings& settings, const PlanningProblem& problem)
+  Solver(const RrtStarSettings& settings, const PlanningProblem& problem, const StopCondition& stop)
       : s_(settings),
         p_(problem),
+        stop_(stop),
         world_(*problem.world),
         robot_(world_.robot()),
         dof_(robot_.dof()),
@@ -272,8 +274,15 @@ class Solver {
   /// Throws std::logic_error if the tree breaks an invariant (see RrtStarSettings::check_tree_every).
   void check_tree(long long iteration);
 
+  /// True once the caller's stop condition has asked for it (then for good).
+  bool stop_requested() {
+    if (!result_.stopped && stop_ && stop_()) result_.stopped = true;
+    return result_.stopped;
+  }
+
   const RrtStarSettings& s_;
   const PlanningProblem& p_;
+  const StopCondition& stop_;
   const CollisionWorld& world_;
   const RobotModel& robot_;
   const int dof_;
@@ -1010,7 +1019,7 @@ void Solver::connect_first() {
   ConnectTree* grown = &from_start;  // the tree that takes the sample; the other connects to it
   ConnectTree* other = &from_goals;
   Eigen::VectorXd target(dof_);
-  while (stats.iterations < s_.max_iterations && seconds_since(start_time_) < s_.max_time_s) {
+  while (stats.iterations < s_.max_iterations && seconds_since(start_time_) < s_.max_time_s && !stop_requested()) {
     ++stats.iterations;
     sample_uniform(target);
     const Step extended = step_toward(*grown, target);
@@ -1078,6 +1087,7 @@ PlanResult Solver::run() {
       out_of_time = true;
       break;
     }
+    if (stop_requested()) break;
     ++stats.iterations;
     if (!extend()) continue;
     const int node = choose_parent();
@@ -1088,9 +1098,9 @@ PlanResult Solver::run() {
   }
 
   if (result_.status != PlanStatus::Exact) {
-    result_.status = out_of_time ? PlanStatus::TimeLimit : PlanStatus::IterationLimit;
+    result_.status = result_.stopped ? PlanStatus::Stopped : out_of_time ? PlanStatus::TimeLimit : PlanStatus::IterationLimit;
     if (s_.approximate_solutions) approximate();
-  } else if (s_.shortcut_attempts > 0) {
+  } else if (s_.shortcut_attempts > 0 && !result_.stopped) {
     const double before = result_.cost;
     shortcut();
     if (result_.cost < before) result_.cost_history.push_back({stats.iterations, seconds_since(start_time_), result_.cost});
@@ -1149,9 +1159,9 @@ void check_planning_input(const PlanningProblem& problem, const RrtStarSettings&
   }
 }
 
-PlanResult RrtStar::solve(const PlanningProblem& problem) const {
+PlanResult RrtStar::solve(const PlanningProblem& problem, const StopCondition& stop) const {
   check_planning_input(problem, settings_);
-  return Solver(settings_, problem).run();
+  return Solver(settings_, problem, stop).run();
 }
 
 }  // namespace advplan

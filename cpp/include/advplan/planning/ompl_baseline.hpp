@@ -16,8 +16,9 @@ const char* to_string(OmplPlanner planner);
 /// planner. Path-length objective only (problem.cost must be null or JointPathLength); the same
 /// validity checker, checking resolution, goal tolerance and budget (max_iterations, max_time_s),
 /// and where the planner has them range and goal bias. OMPL seeds its random numbers once per
-/// process, so runs are not reproducible.
+/// process, so runs are not reproducible. `stop` joins OMPL's termination condition (checked by
+/// OMPL's planners once per iteration, and by the simplifier).
 PlanResult solve_with_ompl(const PlanningProblem& problem, const RrtStarSettings& settings,
-                           OmplPlanner planner = OmplPlanner::RRTstar);
+                           OmplPlanner planner = OmplPlanner::RRTstar, const StopCondition& stop = {});
 
 }  // namespace advplan

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -78,8 +79,15 @@ struct RrtStarSettings {
 };
 
 /// How a plan ended. Exact and Approximate carry a path; TimeLimit and IterationLimit say which
-/// budget ran out before any solution was found.
-enum class PlanStatus { InvalidStart, InvalidGoal, TimeLimit, IterationLimit, Approximate, Exact };
+/// budget ran out before any solution was found, Stopped that the caller's stop condition ended the
+/// search first (PlanResult::stopped says it of a search that had found a solution, too).
+enum class PlanStatus { InvalidStart, InvalidGoal, TimeLimit, IterationLimit, Approximate, Exact, Stopped };
+
+/// Asks a running plan to stop: the planners call it once per iteration (and a waiting plan_many
+/// every few milliseconds), from every planning thread at once, so it must be thread-safe and
+/// cheap; true ends the search, which returns what it has found (OMPL's PlannerTerminationCondition
+/// plays this part there). An empty function never stops.
+using StopCondition = std::function<bool()>;
 const char* to_string(PlanStatus status);
 
 /// Throws std::invalid_argument naming what is wrong with the settings or the problem (null world,
@@ -123,6 +131,9 @@ struct PlanResult {
   /// The path's cost, plus the goal's goal_costs entry for an exact solution.
   double cost = std::numeric_limits<double>::infinity();
   int goal_index = -1;  ///< the goal configuration reached (row of PlanningProblem::goals)
+  /// True when the stop condition ended the search before its budget: the path, if any, is the best
+  /// found so far (not shortcut); a query plan_many never started has status Stopped and 0 iterations.
+  bool stopped = false;
   PlanStats stats;
   std::vector<CostSample> cost_history;
 };
@@ -140,8 +151,8 @@ class RrtStar {
   const RrtStarSettings& settings() const { return settings_; }
 
   /// Throws std::invalid_argument for bad settings or a malformed problem; an invalid start or
-  /// goal set is a status.
-  PlanResult solve(const PlanningProblem& problem) const;
+  /// goal set is a status. `stop` is polled once per iteration (see StopCondition).
+  PlanResult solve(const PlanningProblem& problem, const StopCondition& stop = {}) const;
 
  private:
   RrtStarSettings settings_;
@@ -149,8 +160,11 @@ class RrtStar {
 
 /// Plans every query on `threads` threads; query i uses seed derive_seed(settings.seed, first_index + i),
 /// so the results depend neither on the thread count nor on how a list of queries is cut into calls.
+/// Once `stop` returns true (polled by every query's search, and by the calling thread every 5 ms
+/// while it waits for the others), the running queries return what they have and the rest are not
+/// started (status Stopped).
 std::vector<PlanResult> plan_many(const std::vector<PlanningProblem>& problems, const RrtStarSettings& settings,
-                                  int threads, std::uint64_t first_index = 0);
+                                  int threads, std::uint64_t first_index = 0, const StopCondition& stop = {});
 std::uint64_t derive_seed(std::uint64_t base_seed, std::uint64_t index);
 
 }  // namespace advplan
