@@ -175,6 +175,8 @@ if(ADVPLAN_BUILD_TESTS)
     tests/cpp/test_robot_model.cpp
     tests/cpp/test_collision_world.cpp
     tests/cpp/test_motion_encoder.cpp
+    tests/cpp/test_nn.cpp
+    tests/cpp/test_kinematics.cpp
     tests/cpp/test_planning.cpp)
   target_link_libraries(advplan_tests PRIVATE advplan_core GTest::gtest_main)
   # White-box tests of internals (nearest neighbours) include cpp/src.

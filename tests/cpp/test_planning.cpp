@@ -10,6 +10,7 @@
 
 #include "advplan/planning/cost.hpp"
 #include "planning/nearest_neighbors.hpp"
+#include "test_support.hpp"
 
 using advplan::detail::NearestNeighbors;
 
@@ -36,6 +37,8 @@ TEST(ScanKernels, EveryVariantGivesThePlainLoopsBits) {
   int count = 0;
   const char* const* names = sk::available(&count);
   ASSERT_GT(count, 0);
+  // Every compiled variant the CPU runs is offered, and each is run below (v3 and v2 are compiled).
+  EXPECT_EQ(std::vector<std::string>(names, names + count), advplan::test::expected_kernels({"v3", "v2"}));
   EXPECT_EQ(sk::fastest(), sk::find(names[0]));
   EXPECT_EQ(sk::find("v9"), nullptr);
   for (int v = 0; v < count; ++v) {
@@ -212,7 +215,6 @@ TEST(KdTree, MatchesBruteForceOnRepeatedAndDegenerateNodes) {
 #include "advplan/collision/collision_world.hpp"
 #include "advplan/planning/ompl_baseline.hpp"
 #include "advplan/planning/rrt_star.hpp"
-#include "test_support.hpp"
 
 namespace {
 

@@ -2,7 +2,11 @@
 // Paths shared by the C++ tests: the repository and ../shared/data (override: ADVPLAN_SHARED_DATA).
 
 #include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "advplan/model/robot_model.hpp"
 
@@ -36,6 +40,42 @@ inline RobotModel load_iiwa() {
   RobotLoadOptions options;
   options.tip_link = "lbr_iiwa_link_7";
   return RobotModel::from_urdf_file(shared_data_dir() + "/robots/kuka_iiwa/model.urdf", options);
+}
+
+/// The x86-64 levels ("v2", "v3", "v4") this CPU runs, from /proc/cpuinfo's flags (the psABI's
+/// lists) — independent of the dispatcher's own test, which the kernel tests check against it.
+inline std::set<std::string> cpu_levels() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  std::set<std::string> flags;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("flags", 0) != 0) continue;
+    std::istringstream words(line.substr(line.find(':') + 1));
+    for (std::string word; words >> word;) flags.insert(word);
+    break;
+  }
+  const std::vector<std::pair<std::string, std::vector<std::string>>> levels{
+      {"v2", {"cx16", "lahf_lm", "popcnt", "sse4_1", "sse4_2", "ssse3"}},
+      {"v3", {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"}},
+      {"v4", {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}}};
+  std::set<std::string> runs;
+  for (const auto& [level, needs] : levels) {
+    for (const auto& flag : needs) {
+      if (flags.count(flag) == 0) return runs;
+    }
+    runs.insert(level);
+  }
+  return runs;
+}
+
+/// Of `compiled` (fastest first), those this CPU runs.
+inline std::vector<std::string> expected_kernels(const std::vector<std::string>& compiled) {
+  const auto levels = cpu_levels();
+  std::vector<std::string> out;
+  for (const auto& name : compiled) {
+    if (levels.count(name)) out.push_back(name);
+  }
+  return out;
 }
 
 }  // namespace advplan::test

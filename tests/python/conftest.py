@@ -37,3 +37,33 @@ def panda(shared_data: Path) -> advplan.RobotModel:
 @pytest.fixture(scope="session")
 def iiwa(shared_data: Path) -> advplan.RobotModel:
     return advplan.kuka_iiwa(shared_data / "robots" / "kuka_iiwa")
+
+
+#: The CPU flags of each x86-64 micro-architecture level (the psABI's list; /proc/cpuinfo's names).
+X86_64_LEVELS = {
+    "v2": {"cx16", "lahf_lm", "popcnt", "sse4_1", "sse4_2", "ssse3"},
+    "v3": {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"},
+    "v4": {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"},
+}
+
+
+def levels_of(flags: set[str]) -> set[str]:
+    """The levels a CPU with these flags runs (each needs the one below)."""
+    levels: set[str] = set()
+    for level in ("v2", "v3", "v4"):
+        if not X86_64_LEVELS[level] <= flags:
+            break
+        levels.add(level)
+    return levels
+
+
+@pytest.fixture(scope="session")
+def cpu_levels() -> set[str]:
+    """The x86-64 levels this machine's CPU runs, read from /proc/cpuinfo (independent of the
+    dispatcher, whose choice the kernel tests check against it)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        pytest.skip("no /proc/cpuinfo")
+    flags = next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), [])
+    return levels_of(set(flags))

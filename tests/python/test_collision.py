@@ -57,15 +57,17 @@ def test_batch_equals_single_for_all_robots(arm, panda, iiwa) -> None:
         assert 0 < batch.sum() < len(q), f"{robot.name}: both outcomes should occur"
 
 
-def test_proven_free_and_proven_colliding_agree_with_is_valid(panda) -> None:
+def test_proven_free_and_proven_colliding_agree_with_is_valid(panda, cpu_levels: set[str], record_property) -> None:
     """What the batch culls prove free is free and what they prove in collision collides, with
-    every variant; they settle most states; bad rows are refused by index."""
+    every variant this CPU runs (from /proc/cpuinfo: v3 and v2 are compiled), each forced in turn;
+    they settle most states; bad rows are refused by index."""
     world = advplan.CollisionWorld(panda)
     world.add_obstacle("box", advplan.Shape.box(0.3, 0.3, 0.3), np.array([0.5, 0.0, 0.4]))
     q = np.random.default_rng(7).uniform(panda.lower_limits, panda.upper_limits, (400, panda.dof))
     valid = world.is_valid(q)
     kernels = advplan.CollisionWorld.available_batch_kernels()
-    assert kernels
+    assert kernels == [level for level in ("v3", "v2") if level in cpu_levels], kernels
+    record_property("kernels_run", ",".join(kernels))
     for kernel in kernels:
         world.use_batch_kernel(kernel)
         proven = world.proven_free(q)

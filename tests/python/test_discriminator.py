@@ -48,8 +48,12 @@ def test_segment_lengths_do_not_change_r(arm, encoder) -> None:
     points = encoder.key_points(path)
     longer = points.copy()
     longer[:, 2] = points[:, 1] + 1.7 * (points[:, 2] - points[:, 1])  # a forearm 1.7 times as long
-    longer[:, 1:] += 0.0
+    longer += np.array([0.3, -0.2, 0.1])  # and the whole arm elsewhere
+    assert np.abs(longer - points).max() > 0.1
     np.testing.assert_allclose(encoder.encode_key_points(longer), encoder.encode_key_points(points), atol=1e-12)
+    bent = points.copy()
+    bent[:, 2] = points[:, 1] + (points[:, 2] - points[:, 1]) @ np.diag([1.0, 1.7, 1.0])  # directions change
+    assert np.abs(encoder.encode_key_points(bent) - encoder.encode_key_points(points)).max() > 0.01
     np.testing.assert_allclose(encoder.encode(path), encoder.encode_key_points(points), atol=1e-12)
 
 
@@ -111,16 +115,16 @@ def test_cpp_inference_matches_pytorch(tmp_path: Path, arm, encoder) -> None:
     path = D.export_discriminator(model, tmp_path / "d.safetensors", key_links=encoder.key_links)
     network = advplan.DiscriminatorNetwork.load(str(path))
     assert network.multiply_adds == D.Architecture().multiply_adds() == 43968
-    # Golden outputs made here: random inputs and real encodings of arm motions.
+    # PyTorch's logits on random inputs and on real encodings of arm motions are the reference (the
+    # C++ forward pass is also checked against a hand-computed one: tests/cpp/test_nn.cpp).
     motions = np.random.default_rng(3).uniform(arm.lower_limits, arm.upper_limits, (6, 7))
     inputs = np.concatenate([np.random.default_rng(4).normal(size=(64, 30, 6)), encoder.encode_prefixes(motions)])
     inputs = inputs.astype(np.float32)
     with torch.no_grad():
         expected = model(torch.from_numpy(inputs)).numpy()
-    np.savez(tmp_path / "golden.npz", inputs=inputs, logits=expected)
-    golden = np.load(tmp_path / "golden.npz")
+    assert expected.std() > 0.01  # a network that says one thing to every input would pass below
     for batch in (1, 16, len(inputs)):
-        np.testing.assert_allclose(network.forward(golden["inputs"][:batch]), golden["logits"][:batch], atol=1e-5, rtol=0)
+        np.testing.assert_allclose(network.forward(inputs[:batch]), expected[:batch], atol=1e-5, rtol=0)
     reloaded, metadata = D.load_discriminator(path)
     assert metadata["resampling"] == "direction_arc_length" and json.loads(metadata["key_links"]) == encoder.key_links
     with torch.no_grad():
@@ -303,21 +307,29 @@ def test_bounded_prefixes_plan_what_scoring_every_prefix_plans(tmp_path: Path, a
     assert fast.stats.cost_evaluations < full.stats.cost_evaluations / 2
 
 
-def test_every_kernel_gives_the_same_bits(tmp_path: Path) -> None:
-    """The dispatched convolution kernels (one per x86-64 level the CPU has) agree bit for bit, so
-    a seeded run plans the same on every CPU; an unknown or unsupported kernel is refused."""
+def test_every_kernel_gives_the_same_bits(tmp_path: Path, record_property, cpu_levels: set[str]) -> None:
+    """Every convolution kernel this CPU can run is offered (from /proc/cpuinfo's flags, not from the
+    dispatcher's own test) and forced in turn: each agrees with PyTorch, and they agree bit for bit,
+    so a seeded run plans the same on every CPU; an unknown or unsupported kernel is refused."""
     torch.manual_seed(1)
-    network = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(D.Discriminator(), tmp_path / "d.safetensors",
+    model = D.Discriminator()
+    network = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(model, tmp_path / "d.safetensors",
                                                                            key_links=["shoulder", "elbow", "hand"])))
     kernels = advplan.DiscriminatorNetwork.available_kernels
-    assert kernels and network.kernel == kernels[0]
+    assert kernels == [level for level in ("v4", "v3", "v2") if level in cpu_levels], kernels
+    assert network.kernel == kernels[0]
+    record_property("kernels_run", ",".join(kernels))
     x = np.random.default_rng(0).normal(size=(37, 30, 6)).astype(np.float32)
+    with torch.no_grad():
+        reference = model(torch.from_numpy(x)).numpy()
     logits = {}
     for kernel in kernels:
         network.kernel = kernel
+        assert network.kernel == kernel
         logits[kernel] = network.forward(x)
+        np.testing.assert_allclose(logits[kernel], reference, atol=1e-5, rtol=0, err_msg=kernel)
     for kernel in kernels:
-        np.testing.assert_array_equal(logits[kernel], logits[kernels[0]])
+        np.testing.assert_array_equal(logits[kernel], logits[kernels[0]], err_msg=kernel)
     with pytest.raises(ValueError, match="no kernel 'avx9000' on this CPU"):
         network.kernel = "avx9000"
 

@@ -187,8 +187,11 @@ def test_retargeting_reaches_the_scaled_elbow_and_wrist(shared_data: Path, tmp_p
     human = experiment.scaled(subset.points[kept[0]])
     line = np.stack([queries[0].start, queries[0].goals[0]])
     elbow, hand = experiment.rmse(human, line)
-    assert elbow >= 0 and hand > 0
-    assert experiment.rmse(experiment.plan_key_points(line), line) == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert elbow > 0.005 and hand > 0.005  # a person's elbow and wrist leave the straight joint line
+    planned = experiment.plan_key_points(line)
+    assert experiment.rmse(planned, line) == pytest.approx((0.0, 0.0), abs=1e-9)
+    # The plan's own motion moved by 3 cm sideways and 4 cm up: 5 cm at every resampled point.
+    assert experiment.rmse(planned + np.array([0.03, 0.0, 0.04]), line) == pytest.approx((0.05, 0.05), abs=1e-9)
 
 
 def test_head_manipulability_is_the_ellipsoids_reach_toward_the_head(shared_data: Path, tmp_path: Path) -> None:

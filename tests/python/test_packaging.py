@@ -72,9 +72,9 @@ print(repr(result.cost))
 
 
 def test_the_wheel_plans_with_a_saved_network_without_torch(wheel: Path, tmp_path: Path) -> None:
+    torch = pytest.importorskip("torch")
     from advplan import discriminator as D
 
-    torch = pytest.importorskip("torch")
     torch.manual_seed(0)
     weights = D.export_discriminator(D.Discriminator(), tmp_path / "d.safetensors", key_links=["shoulder", "elbow", "hand"],
                                      edge_step=0.15)

@@ -373,7 +373,9 @@ def test_goal_costs_weigh_which_goal_is_reached(maze) -> None:
     goals = np.array([goal, other])
     settings = advplan.RrtStarSettings(max_iterations=3000, range=1.0, resolution=0.05, seed=2)
     free = advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, goals))
-    assert free.goal_index in (0, 1)
+    alone = [advplan.RrtStar(settings).solve(advplan.PlanningProblem(world, start, g)).cost for g in goals]
+    assert alone[0] != pytest.approx(alone[1], rel=0.1)  # the maze makes one clearly nearer
+    assert free.goal_index == int(np.argmin(alone)), (free.goal_index, alone)
     expensive = free.goal_index
     weighed = advplan.RrtStar(settings).solve(advplan.PlanningProblem(
         world, start, goals, goal_costs=np.where(np.arange(2) == expensive, 100.0, 0.25)))

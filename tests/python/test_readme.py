@@ -4,6 +4,7 @@ one namespace; then what their comments promise a newcomer is checked."""
 from __future__ import annotations
 
 import re
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -47,10 +48,17 @@ def test_the_first_plans_solve(namespace: dict) -> None:
     assert result.status == advplan.PlanStatus.exact and 3.0 < result.cost < 4.0
     np.testing.assert_array_equal(result.path[0], namespace["start"])
     # OMPL seeds its random numbers per process, not per call: it solves this query nearly always
-    # (20 of 20 runs measured), so a rare timeout is not an advplan failure.
-    assert baseline.status in (advplan.PlanStatus.exact, advplan.PlanStatus.iteration_limit)
-    if baseline.status == advplan.PlanStatus.exact:
-        np.testing.assert_array_equal(baseline.path[0], namespace["start"])
+    # (20 of 20 runs measured), so a rare miss is retried (twice: three misses in a row would be a
+    # broken baseline, not bad luck).
+    for _ in range(2):
+        if baseline.status == advplan.PlanStatus.exact:
+            break
+        baseline = advplan.ompl_plan(namespace["problem"], namespace["settings"])
+    assert baseline.status == advplan.PlanStatus.exact, baseline
+    np.testing.assert_array_equal(baseline.path[0], namespace["start"])
+    world, path = namespace["world"], baseline.path
+    assert np.linalg.norm(path[-1] - namespace["goal"]) <= 0.01  # the default goal tolerance
+    assert all(world.is_motion_valid(a, b, 0.02) for a, b in pairwise(path))
     assert not namespace["world"].is_motion_valid(namespace["start"], namespace["goal"], 0.01)  # a detour is needed
 
 
