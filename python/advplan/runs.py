@@ -249,6 +249,14 @@ def mean_and_sd(records: list[dict[str, Any]], figures: tuple[str, ...], groups:
     return row
 
 
+def pooled(records: list[dict[str, Any]], successes: str, queries: str) -> dict[str, Any]:
+    """A rate over several runs (seeds) whose denominators may differ: successes over queries summed
+    (`rate`, what targets are judged on), the sums, and each run's own rate (`per_seed`)."""
+    hits, total = sum(r[successes] for r in records), sum(r[queries] for r in records)
+    return {"rate": hits / total if total else float("nan"), "successes": hits, "queries": total,
+            "per_seed": [r[successes] / r[queries] if r[queries] else float("nan") for r in records]}
+
+
 def aggregate(runs: list[list[dict[str, Any]]], figures: tuple[str, ...], groups: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """Per iteration of several runs (seeds) with the same iterations: mean_and_sd of the figures."""
     return [{"iteration": records[0]["iteration"], **mean_and_sd(list(records), figures, groups)}

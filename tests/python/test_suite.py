@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import advplan
+from advplan import runs
 from advplan.adversarial import AdversarialLoop, LoopSettings
 from advplan.experiments import suite
 
@@ -112,7 +113,7 @@ def test_on_a_tiny_scene_the_learned_cost_beats_naive_over_three_seeds(tmp_path:
 
 def test_pooled_counts_queries_not_seeds() -> None:
     records = [{"s": 9, "q": 10}, {"s": 1, "q": 2}]
-    pooled = suite.pooled(records, "s", "q")
+    pooled = runs.pooled(records, "s", "q")
     assert pooled["rate"] == pytest.approx(10 / 12) and pooled["per_seed"] == [0.9, 0.5]
     assert pooled["successes"] == 10 and pooled["queries"] == 12
 

@@ -39,6 +39,7 @@ from advplan.runs import (
     complete_iterations,
     finished_run,
     load_paths,
+    pooled,
     read_json,
     save_paths,
     write_json,
@@ -188,8 +189,10 @@ class SphereExperiment:
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
             held = plan(heldout)
-            record = {"success_rate": float(np.mean([self.succeeded(r) for r in results])),
-                      "heldout_success_rate": float(np.mean([self.succeeded(r) for r in held])) if held else float("nan"),
+            shown, held_shown = [self.succeeded(r) for r in results], [self.succeeded(r) for r in held]
+            record = {"success_rate": float(np.mean(shown)), "successes": int(sum(shown)), "queries": len(shown),
+                      "heldout_success_rate": float(np.mean(held_shown)) if held else float("nan"),
+                      "heldout_successes": int(sum(held_shown)), "heldout_queries": len(held_shown),
                       "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan")}
             weights = folder / "weights.safetensors"
             if weights.is_file():  # this iteration's D: unseen demonstrations vs. the planner's held-out motions
@@ -341,15 +344,45 @@ def run_study(settings: SphereSettings, out: str | Path, placements: dict[str, P
             else:
                 summary = SphereExperiment(one, run_dir).run(resume=resume, progress=progress, ray_address=ray_address)
             runs.setdefault(name, []).append(summary)
+    return write_study(settings, placements, seeds, runs, out)
+
+
+def counted(record: dict[str, Any], summary: dict[str, Any]) -> dict[str, Any]:
+    """An iteration's record with its success counts: recorded since they were; for runs written
+    before, the rate times the run's query count (each rate is successes over every query, so the
+    product is a whole number; anything else is refused)."""
+    if "successes" in record:
+        return record
+    out = dict(record)
+    for rate, successes, queries, total in (("success_rate", "successes", "queries", "training_queries"),
+                                            ("heldout_success_rate", "heldout_successes", "heldout_queries", "heldout_queries")):
+        n = summary[total]
+        hits = record[rate] * n if n else 0.0
+        if abs(hits - round(hits)) > 1e-6:
+            raise ValueError(f"{rate} {record[rate]} is not a count over {n} queries (iteration {record['iteration']})")
+        out[successes], out[queries] = round(hits), n
+    return out
+
+
+def write_study(settings: SphereSettings, placements: dict[str, Placement], seeds: list[int],
+                runs: dict[str, list[dict[str, Any]]], out: Path) -> dict[str, Any]:
+    """run_study's summary of its runs' results (one per placement and seed): per placement the
+    query counts of every seed, and per iteration the success rates pooled over the seeds' queries
+    (`success_pooled`, `heldout_success_pooled`: what the targets are judged on) beside the mean ±
+    sd of the seeds' own rates; out/results.json, results.md, success.png."""
     study = {"settings": dataclasses.asdict(settings), "version": advplan.__version__, "seeds": list(seeds),
              # The runs' own times, summed: a study resumed from finished runs costs what they cost.
              "kernels": D.kernel_report(), "wall_time_s": float(sum(s["wall_time_s"] for r in runs.values() for s in r)),
              "placements": []}
     for name, summaries in runs.items():
+        iterations = aggregate([s["iterations"] for s in summaries], STUDY_FIGURES)
+        for row, records in zip(iterations, zip(*[[counted(r, s) for r in s["iterations"]] for s in summaries]), strict=True):
+            row["success_pooled"] = pooled(list(records), "successes", "queries")
+            row["heldout_success_pooled"] = pooled(list(records), "heldout_successes", "heldout_queries")
         study["placements"].append({"name": name, **dataclasses.asdict(placements[name]),
-                                    "training_queries": summaries[0]["training_queries"],
-                                    "heldout_queries": summaries[0]["heldout_queries"],
-                                    "iterations": aggregate([s["iterations"] for s in summaries], STUDY_FIGURES)})
+                                    "training_queries": [s["training_queries"] for s in summaries],
+                                    "heldout_queries": [s["heldout_queries"] for s in summaries],
+                                    "iterations": iterations})
     study["iterations"] = study["placements"][0]["iterations"]
     write_json(out / "results.json", study)
     write_text(out / "results.md", study_table(study))
@@ -361,15 +394,22 @@ def study_table(study: dict[str, Any]) -> str:
     def cell(row: dict[str, Any], figure: str, percent: bool = True) -> str:
         if figure not in row:
             return "–"
-        scale, unit = (100, " %") if percent else (1, "")
-        return f"{scale * row[figure]:.1f} ± {scale * row[figure + '_sd']:.1f}{unit}" if percent else \
-            f"{row[figure]:.2f} ± {row[figure + '_sd']:.2f}"
+        if percent:  # pooled over the seeds' queries, then the seeds' own rates' mean ± sd
+            shown = row[figure.replace("_rate", "_pooled")]
+            return (f"{100 * shown['rate']:.1f} % ({shown['successes']}/{shown['queries']}; "
+                    f"{100 * row[figure]:.1f} ± {100 * row[figure + '_sd']:.1f})")
+        return f"{row[figure]:.2f} ± {row[figure + '_sd']:.2f}"
 
-    lines = [f"Seeds {study['seeds']}; mean ± sd over the seeds; wall time {study['wall_time_s']:.0f} s.", ""]
+    def counts(values: list[int]) -> str:
+        return str(values[0]) if len(set(values)) == 1 else " / ".join(map(str, values))
+
+    lines = [(f"Seeds {study['seeds']}; success: pooled over the seeds' queries (successes / plans; the mean ± sd "
+              f"of the seeds' own rates); other figures mean ± sd over the seeds; wall time {study['wall_time_s']:.0f} s."), ""]
     for placement in study["placements"]:
         heading = (f"### {placement['name']}: sphere r {placement['sphere_radius']} m at {tuple(placement['sphere_centre'])}, "
                    f"goal line {tuple(placement['line_start'])} → {tuple(placement['line_end'])}; "
-                   f"{placement['training_queries']} training queries, {placement['heldout_queries']} held-out")
+                   f"{counts(placement['training_queries'])} training queries, {counts(placement['heldout_queries'])} "
+                   f"held-out (per seed)")
         lines += [heading, "",
                   "| iteration | success | held-out success | paper (Table I) | D held-out AUC | D val. AUC | path length (rad) |",
                   "|---:|---:|---:|---:|---:|---:|---:|"]

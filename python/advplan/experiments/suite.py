@@ -49,6 +49,7 @@ from advplan.runs import (
     complete_iterations,
     finished_run,
     load_paths,
+    pooled,
     read_json,
     save_paths,
     write_json,
@@ -377,12 +378,6 @@ def _behaviour_auc(network: advplan.DiscriminatorNetwork, encodings: Sequence[np
 
 
 # ---- the suite: every scene × seed, pooled ----
-
-def pooled(records: list[dict[str, Any]], successes: str, queries: str) -> dict[str, Any]:
-    hits, total = sum(r[successes] for r in records), sum(r[queries] for r in records)
-    return {"rate": hits / total if total else float("nan"), "successes": hits, "queries": total,
-            "per_seed": [r[successes] / r[queries] if r[queries] else float("nan") for r in records]}
-
 
 def run_suite(settings: SuiteSettings, out: str | Path, scenes: Sequence[str], seeds: Sequence[int], *,
               resume: bool = False, progress: bool = True,
