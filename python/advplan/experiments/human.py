@@ -687,7 +687,8 @@ def table(summary: dict[str, Any]) -> str:
                               f"{paper:.3f}" if paper else "–", record))
         return lines
 
-    seeds = f"seeds {summary['seeds']}, mean ± sd over them; " if "seeds" in summary else ""
+    seeds = (f"seeds {summary['seeds']}: each seed's mean over its own test motions (the counts differ: the split is "
+             f"seeded), then mean ± sd over the seeds; " if "seeds" in summary else "")
     lines = [(f"Goal mode: {summary.get('goal_mode', 'configuration')}; {seeds}normalisation "
               f"{summary['settings']['normalisation']}."), ""]
     groups = [g for g in summary.get("test_groups", {}) if g != "all"]
