@@ -85,6 +85,7 @@ bench: setup
 	$(PY) benchmarks/builds.py
 	$(PY) benchmarks/mocap_database.py --single
 	$(PY) benchmarks/stopping.py
+	$(PY) benchmarks/memory.py
 
 setup: system-deps $(VENV)/.installed
 

@@ -38,7 +38,8 @@ py::array_t<double> prefix_encodings(const MotionEncoder& encoder, const RowMatr
   py::array_t<double> out({count, k, w});
   double* data = out.mutable_data();
   py::gil_scoped_release release;
-  for (py::ssize_t i = 0; i < count; ++i) encoder.encode_key_points(points.data(), ends[i] + 1, data + i * k * w);
+  PrefixScratch scratch;  // the call's buffers, shared by its prefixes and freed with it
+  for (py::ssize_t i = 0; i < count; ++i) encoder.encode_key_points(points.data(), ends[i] + 1, data + i * k * w, scratch);
   return out;
 }
 

@@ -21,6 +21,7 @@ TEST(MotionEncoder, PrefixEncodingIsTheEncodersToTheBit) {
   const int dof = arm->dof(), width = encoder.samples() * encoder.width();
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> unit(0, 1);
+  PrefixScratch scratch;
   for (int trial = 0; trial < 40; ++trial) {
     const int n = 2 + trial % 7;
     RowMatrixXd path(n, dof);
@@ -38,8 +39,8 @@ TEST(MotionEncoder, PrefixEncodingIsTheEncodersToTheBit) {
       for (int pass = 0; pass < 2; ++pass) {  // the second from the memo
         std::vector<double> got(width);
         std::vector<float> got_float(width);
-        encoder.encode_prefix(states.data(), nodes.data(), n, got.data());
-        encoder.encode_prefix(states.data(), nodes.data(), n, got_float.data());
+        encoder.encode_prefix(states.data(), nodes.data(), n, got.data(), scratch);
+        encoder.encode_prefix(states.data(), nodes.data(), n, got_float.data(), scratch);
         for (int k = 0; k < width; ++k) {
           ASSERT_EQ(got[k], expected.data()[k]) << "trial " << trial << (reversed ? ", reversed" : "") << ", pass " << pass << ", value " << k;
           ASSERT_EQ(got_float[k], static_cast<float>(expected.data()[k])) << "trial " << trial << ", float, value " << k;
@@ -47,6 +48,7 @@ TEST(MotionEncoder, PrefixEncodingIsTheEncodersToTheBit) {
       }
     }
   }
+  EXPECT_GT(scratch.bytes(), 0u);  // the memo holds the drawn edges
 }
 
 // Consecutive prefixes share their leading nodes (a planner's candidates: one tree path plus an
@@ -72,6 +74,7 @@ TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
       state(i, j) = (i > 0 && i % 4 == 0) ? std::clamp(state(parent[i], j) + 0.01 * (unit(rng) - 0.5), lo, hi) : lo + unit(rng) * (hi - lo);
     }
   }
+  PrefixScratch scratch;  // one for both encoders, as a planner's cost workspace would hold
   for (int trial = 0; trial < 300; ++trial) {
     const MotionEncoder& encoder = trial % 5 == 4 ? other : drawn;
     // The path to a node (60 nodes, 300 trials: many share all or part of one), every other one a state longer.
@@ -87,7 +90,7 @@ TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
     const RowMatrixXd expected = encoder.encode(path);
     const RowMatrixXd points = encoder.key_points(path);
     std::vector<double> got(static_cast<std::size_t>(expected.size()));
-    encoder.encode_prefix(path.data(), points.data(), static_cast<int>(path.rows()), got.data());
+    encoder.encode_prefix(path.data(), points.data(), static_cast<int>(path.rows()), got.data(), scratch);
     for (Eigen::Index k = 0; k < expected.size(); ++k) {
       ASSERT_EQ(got[static_cast<std::size_t>(k)], expected.data()[k]) << "trial " << trial << " (" << path.rows() << " states), value " << k;
     }

@@ -111,6 +111,9 @@ Eigen::Isometry3d RobotModel::link_pose(const Eigen::Ref<const Eigen::VectorXd>&
 }
 
 void RobotModel::link_origins_unchecked(const double* q, const std::vector<int>& links, double* out) const {
+  // Per thread, because this runs once per tree node and must not allocate; bounded: one transform
+  // per link (a few kilobytes), re-made for a robot of another size. (Scratch that grows with the
+  // plan lives in the plan's CostWorkspace instead.)
   thread_local FkWorkspace ws;
   if (ws.T_model_link.size() != links_.size()) ws = make_workspace();
   forward_kinematics_unchecked(Eigen::Map<const Eigen::VectorXd>(q, dof()), ws);

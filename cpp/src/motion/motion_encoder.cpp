@@ -120,6 +120,38 @@ Eigen::Matrix3d rotation_onto_z(const Eigen::Vector3d& u) {
 
 }  // namespace
 
+struct PrefixScratch::State {
+  /// The previous call's prefix: its rows up to a node depend on nothing but the states and key
+  /// points up to that node (and the encoder), so the rows of the nodes a prefix shares with it,
+  /// from the root on, are kept. A planner's batches share most of their nodes: every rewiring
+  /// candidate is the new node's path plus one edge, and candidate parents share ancestors.
+  struct Previous {
+    std::uint64_t encoder = 0;  ///< id_ of the encoder that wrote the rows (0: none)
+    std::vector<double> states, points;
+    std::vector<int> node_row, pieces_of;  ///< per node its row; per edge its pieces
+  } previous;
+  std::vector<double> directions, arc, q, points, resampled;
+  EdgeMemo memo;
+};
+
+PrefixScratch::PrefixScratch() : state_(std::make_unique<State>()) {}
+PrefixScratch::~PrefixScratch() = default;
+PrefixScratch::PrefixScratch(PrefixScratch&&) noexcept = default;
+PrefixScratch& PrefixScratch::operator=(PrefixScratch&&) noexcept = default;
+
+std::size_t PrefixScratch::bytes() const {
+  const State& s = *state_;
+  const auto doubles = [](const std::vector<double>& v) { return v.capacity() * sizeof(double); };
+  std::size_t total = doubles(s.previous.states) + doubles(s.previous.points) + doubles(s.directions) + doubles(s.arc) +
+                      doubles(s.q) + doubles(s.points) + doubles(s.resampled) + doubles(s.memo.key) +
+                      (s.previous.node_row.capacity() + s.previous.pieces_of.capacity()) * sizeof(int);
+  for (const auto* entries : {&s.memo.newer, &s.memo.older}) {
+    total += entries->bucket_count() * sizeof(void*);
+    for (const auto& [key, values] : *entries) total += doubles(key) + doubles(values) + 4 * sizeof(void*);
+  }
+  return total;
+}
+
 void MotionEncoder::key_points_of(const double* q, double* out) const { robot_->link_origins_unchecked(q, key_links_, out); }
 
 int MotionEncoder::edge_pieces(const double* a, const double* b) const {
@@ -160,22 +192,18 @@ RowMatrixXd MotionEncoder::drawn(const Eigen::Ref<const RowMatrixXd>& path, std:
 }
 
 template <class Scalar>
-void MotionEncoder::encode_prefix(const double* states, const double* node_points, int n, Scalar* out) const {
+void MotionEncoder::encode_prefix(const double* states, const double* node_points, int n, Scalar* out,
+                                  PrefixScratch& scratch) const {
   const int dof = robot_->dof();
   const int stride = 3 * num_key_points_;
   const int w = width();
-  // The previous call's prefix, per thread: its rows up to a node depend on nothing but the states
-  // and key points up to that node (and this encoder), so the rows of the nodes this prefix shares
-  // with it, from the root on, are kept. A planner's batches share most of their nodes: every
-  // rewiring candidate is the new node's path plus one edge, and candidate parents share ancestors.
-  struct Previous {
-    std::uint64_t encoder = 0;  ///< id_ of the encoder that wrote the rows (0: none)
-    std::vector<double> states, points;
-    std::vector<int> node_row, pieces_of;  ///< per node its row; per edge its pieces
-  };
-  thread_local Previous previous;
-  thread_local std::vector<double> directions, arc, q, points;
-  thread_local EdgeMemo memo;
+  PrefixScratch::State& state = *scratch.state_;
+  auto& previous = state.previous;
+  auto& directions = state.directions;
+  auto& arc = state.arc;
+  auto& q = state.q;
+  auto& points = state.points;
+  auto& memo = state.memo;
   int shared = 0;  // leading nodes the same as the previous prefix's, bit for bit
   if (previous.encoder == id_) {
     const int before = static_cast<int>(previous.node_row.size());
@@ -258,7 +286,7 @@ void MotionEncoder::encode_prefix(const double* states, const double* node_point
     ++row;
   }
   previous.encoder = id_;
-  encode_directions(directions.data(), arc.data(), rows, out);
+  encode_directions(directions.data(), arc.data(), rows, out, state.resampled);
 }
 
 void MotionEncoder::chain_directions(const double* points, double* out) const {
@@ -297,27 +325,35 @@ RowMatrixXd MotionEncoder::key_points(const Eigen::Ref<const RowMatrixXd>& path)
 }
 
 template <class Scalar>
-void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out) const {
+void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out, PrefixScratch& scratch) const {
   const int stride = 3 * num_key_points_;
   const int w = width();
   // Unit directions of the segments at every input state (zero for a zero-length segment), and
   // the arc length of the directions' own path: invariant to segment lengths, so a long and a
   // short arm making the same movement resample alike.
-  thread_local std::vector<double> directions, arc;
+  auto& directions = scratch.state_->directions;
+  auto& arc = scratch.state_->arc;
+  scratch.state_->previous.encoder = 0;  // its rows are overwritten here
   directions.resize(static_cast<std::size_t>(n) * w);
   arc.assign(static_cast<std::size_t>(n), 0.0);
   for (int i = 0; i < n; ++i) {
     chain_directions(points + i * stride, directions.data() + i * w);
     if (i > 0) arc[i] = arc[i - 1] + direction_step(directions.data() + (i - 1) * w, directions.data() + i * w);
   }
-  encode_directions(directions.data(), arc.data(), n, out);
+  encode_directions(directions.data(), arc.data(), n, out, scratch.state_->resampled);
 }
 
 template <class Scalar>
-void MotionEncoder::encode_directions(const double* directions, const double* arc, int n, Scalar* out) const {
+void MotionEncoder::encode_key_points(const double* points, int n, Scalar* out) const {
+  PrefixScratch scratch;  // freed on return: a long motion capture take leaves nothing behind
+  encode_key_points(points, n, out, scratch);
+}
+
+template <class Scalar>
+void MotionEncoder::encode_directions(const double* directions, const double* arc, int n, Scalar* out,
+                                      std::vector<double>& resampled) const {
   const int w = width();
   const double total = arc[n - 1];
-  thread_local std::vector<double> resampled;
   resampled.resize(static_cast<std::size_t>(samples_) * w);
   int segment = 0;
   for (int s = 0; s < samples_; ++s) {
@@ -354,10 +390,12 @@ void MotionEncoder::encode_directions(const double* directions, const double* ar
   }
 }
 
+template void MotionEncoder::encode_key_points<float>(const double*, int, float*, PrefixScratch&) const;
+template void MotionEncoder::encode_key_points<double>(const double*, int, double*, PrefixScratch&) const;
 template void MotionEncoder::encode_key_points<float>(const double*, int, float*) const;
 template void MotionEncoder::encode_key_points<double>(const double*, int, double*) const;
-template void MotionEncoder::encode_prefix<float>(const double*, const double*, int, float*) const;
-template void MotionEncoder::encode_prefix<double>(const double*, const double*, int, double*) const;
+template void MotionEncoder::encode_prefix<float>(const double*, const double*, int, float*, PrefixScratch&) const;
+template void MotionEncoder::encode_prefix<double>(const double*, const double*, int, double*, PrefixScratch&) const;
 
 RowMatrixXd MotionEncoder::encode_key_points(const Eigen::Ref<const RowMatrixXd>& points) const {
   if (points.cols() != 3 * num_key_points_) {

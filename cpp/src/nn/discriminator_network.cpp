@@ -305,9 +305,15 @@ void DiscriminatorNetwork::use_kernel(const std::string& name) {
 }
 
 void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits) const {
+  Activations activations;
+  forward(inputs, batch, logits, activations);
+}
+
+void DiscriminatorNetwork::forward(const float* inputs, int batch, float* logits, Activations& activations) const {
   if (batch <= 0) return;
   assert(kernel_ != nullptr);
-  thread_local std::vector<float> activation_a, activation_b;
+  std::vector<float>& activation_a = activations.a;
+  std::vector<float>& activation_b = activations.b;
   const float* in = inputs;
   std::vector<float>* out = &activation_a;
   for (const Conv& conv : convs_) {

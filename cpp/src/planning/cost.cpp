@@ -45,7 +45,7 @@ void Cost::evaluate(const PrefixBatch& batch, double* out) const {
   }
 }
 
-double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path) const {
+double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, std::shared_ptr<CostWorkspace> workspace) const {
   if (dof() != 0 && path.cols() != dof()) {
     throw std::invalid_argument("cost '" + name() + "': path has " + std::to_string(path.cols()) + " columns, expected " +
                                 std::to_string(dof()));
@@ -53,7 +53,7 @@ double Cost::evaluate_path(const Eigen::Ref<const RowMatrixXd>& path) const {
   const int dof = static_cast<int>(path.cols());
   if (path.rows() == 0) throw std::invalid_argument("path is empty");
   if (!path.allFinite()) throw std::invalid_argument("path contains NaN or infinity");
-  PrefixBatch batch(dof, feature_size());
+  PrefixBatch batch(dof, feature_size(), std::move(workspace));
   std::vector<double> feature(static_cast<std::size_t>(feature_size()));
   const RowMatrixXd states = path;  // contiguous rows
   for (Eigen::Index i = 0; i < states.rows(); ++i) {
@@ -159,7 +159,7 @@ void WeightedSumCost::evaluate(const PrefixBatch& batch, double* out) const {
   for (int i = 0; i < batch.size(); ++i) out[i] = 0.0;
   for (std::size_t t = 0; t < terms_.size(); ++t) {
     const Cost& term = *terms_[t].second;
-    PrefixBatch view(batch.dof(), term.feature_size());
+    PrefixBatch view(batch.dof(), term.feature_size(), batch.shared_workspace());
     for (int i = 0; i < batch.size(); ++i) {
       for (int j = 0; j < batch.length(i); ++j) view.push(batch.state(i, j), batch.feature(i, j) + feature_offsets_[t]);
       view.end_prefix();

@@ -98,9 +98,16 @@ double DiscriminatorCost::apply_phi(Phi phi, float logit) {
 void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
   const int n = batch.size();
   const int per_input = encoder_->samples() * encoder_->width();
-  thread_local std::vector<float> inputs;
-  thread_local std::vector<float> logits;
-  thread_local std::vector<int> scored;
+  // This cost's scratch for the plan (see CostWorkspace).
+  struct Scratch {
+    PrefixScratch encoding;
+    DiscriminatorNetwork::Activations activations;
+    std::vector<float> inputs, logits;
+    std::vector<int> scored;
+    std::vector<double> sums;
+  };
+  Scratch& scratch = batch.workspace().get<Scratch>(this);
+  auto& [encoding, activations, inputs, logits, scored, sums] = scratch;
   scored.clear();
   inputs.resize(static_cast<std::size_t>(n) * per_input);
   for (int i = 0; i < n; ++i) {
@@ -110,17 +117,16 @@ void DiscriminatorCost::evaluate(const PrefixBatch& batch, double* out) const {
     }
     float* input = inputs.data() + scored.size() * per_input;
     if (encoder_->edge_step() > 0) {  // the motion along the edges, as the training data saw it
-      encoder_->encode_prefix(batch.state(i, 0), batch.feature(i, 0), batch.length(i), input);
+      encoder_->encode_prefix(batch.state(i, 0), batch.feature(i, 0), batch.length(i), input, encoding);
     } else {
-      encoder_->encode_key_points(batch.feature(i, 0), batch.length(i), input);
+      encoder_->encode_key_points(batch.feature(i, 0), batch.length(i), input, encoding);
     }
     scored.push_back(i);
   }
   logits.resize(scored.size());
-  thread_local std::vector<double> sums;
   sums.assign(scored.size(), 0.0);
   for (const auto& network : networks_) {  // in order, so the sum's rounding is fixed
-    network->forward(inputs.data(), static_cast<int>(scored.size()), logits.data());
+    network->forward(inputs.data(), static_cast<int>(scored.size()), logits.data(), activations);
     for (std::size_t j = 0; j < scored.size(); ++j) sums[j] += apply_phi(phi_, logits[j]);
   }
   for (std::size_t j = 0; j < scored.size(); ++j) out[scored[j]] = sums[j] / static_cast<double>(networks_.size());

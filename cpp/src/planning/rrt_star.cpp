@@ -473,7 +473,7 @@ void Solver::check_tree(long long iteration) {
     tree_.path_to(n, path);
     RowMatrixXd states(static_cast<Eigen::Index>(path.size()), dof_);
     for (std::size_t i = 0; i < path.size(); ++i) states.row(static_cast<Eigen::Index>(i)) = tree_.q(path[i]).transpose();
-    const double fresh = cost_->evaluate_path(states);
+    const double fresh = cost_->evaluate_path(states, batch_.shared_workspace());
     // Within float32 rounding: a network scores a prefix in a batch of others here and alone
     // there, and its last layer sums in another order then (Eigen's GEMM vs. GEMV). A stale or
     // misattributed cost is off by far more.
@@ -958,7 +958,7 @@ void Solver::shortcut() {
     double cost;
     {
       ScopedTimer cost_timer(result_.stats.time_cost_s);
-      cost = cost_->evaluate_path(candidate);
+      cost = cost_->evaluate_path(candidate, batch_.shared_workspace());
     }
     ++result_.stats.cost_evaluations;
     cost += goal_cost(result_.goal_index);  // a shortcut keeps the path's end, and so its goal

@@ -11,6 +11,26 @@
 
 namespace advplan {
 
+/// What MotionEncoder::encode_prefix keeps from one call to the next: the previous prefix's rows
+/// (a planner's prefixes share most of their nodes) and the memo of what is drawn inside each edge.
+/// The caller owns it — a planner one per plan, freed with it (through its CostWorkspace) — so no
+/// thread keeps it after its plan; it grows with the tree (the memo to 2 × 20,000 edges, ≈ 10–20 MB
+/// on a 7-joint arm) and must not be shared by two threads at once. Any encoder may use it.
+class PrefixScratch {
+ public:
+  PrefixScratch();
+  ~PrefixScratch();
+  PrefixScratch(PrefixScratch&&) noexcept;
+  PrefixScratch& operator=(PrefixScratch&&) noexcept;
+  /// Bytes of the buffers and memo it holds (what a plan's encoding keeps while it runs).
+  std::size_t bytes() const;
+
+ private:
+  friend class MotionEncoder;
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
 /// The motion representation r (docs/design.md). Each state of a key-point path (shoulder, elbow,
 /// hand, …) becomes the unit directions of its consecutive key-point segments (elbow − shoulder,
 /// hand − elbow, …); the direction path is resampled to K states equally spaced in its own arc
@@ -63,11 +83,11 @@ class MotionEncoder {
   /// r of the path of n ≥ 2 states (n × dof) drawn at edge_step, into out (samples × width): what
   /// encode gives, to the bit, from the states' own key points (node_points, n × 3m, as the planner
   /// caches them). What is drawn inside an edge — its states' segment directions and the arc steps
-  /// between them — is memoised per edge and thread, so a planner that scores the same tree edges
+  /// between them — is memoised per edge in `scratch`, so a planner that scores the same tree edges
   /// in many prefixes runs forward kinematics and normalises those directions once. No checks
   /// (planner use).
   template <class Scalar>
-  void encode_prefix(const double* states, const double* node_points, int n, Scalar* out) const;
+  void encode_prefix(const double* states, const double* node_points, int n, Scalar* out, PrefixScratch& scratch) const;
   /// "none" or "mean_direction": the name weight files record.
   static const char* normalisation_name(Normalisation normalisation);
   /// The inverse of normalisation_name; throws std::invalid_argument naming the valid ones.
@@ -78,7 +98,10 @@ class MotionEncoder {
   /// Key points of one configuration into out[0 … 3m); no checks, no allocation (planner use).
   void key_points_of(const double* q, double* out) const;
 
-  /// r of a key-point path (n × 3m, n ≥ 2) into out (samples × width, row-major floats or doubles).
+  /// r of a key-point path (n × 3m, n ≥ 2) into out (samples × width, row-major floats or doubles),
+  /// its buffers in `scratch` (a planner's, so that a prefix allocates nothing).
+  template <class Scalar>
+  void encode_key_points(const double* points, int n, Scalar* out, PrefixScratch& scratch) const;
   template <class Scalar>
   void encode_key_points(const double* points, int n, Scalar* out) const;
   RowMatrixXd encode_key_points(const Eigen::Ref<const RowMatrixXd>& points) const;
@@ -93,7 +116,7 @@ class MotionEncoder {
   /// r from n rows of directions and their arc lengths: resampled to `samples` equal steps of arc,
   /// normalised as the encoder says.
   template <class Scalar>
-  void encode_directions(const double* directions, const double* arc, int n, Scalar* out) const;
+  void encode_directions(const double* directions, const double* arc, int n, Scalar* out, std::vector<double>& resampled) const;
 
   std::shared_ptr<const RobotModel> robot_;
   std::vector<std::string> key_link_names_;

@@ -28,9 +28,16 @@ class DiscriminatorNetwork {
   /// Multiply-adds of one evaluation.
   long long multiply_adds() const;
 
+  /// The activations of a forward pass, owned by the caller (a planner's CostWorkspace, or the call
+  /// itself), so that no thread keeps a large batch's activations after it.
+  struct Activations {
+    std::vector<float> a, b;
+  };
   /// Logits of `batch` inputs, each samples × width floats (row-major, as MotionEncoder writes
-  /// them), into logits[0 … batch). Thread-safe; allocates only when a batch is larger than any
-  /// before on the calling thread.
+  /// them), into logits[0 … batch). Thread-safe (each thread its own Activations); allocates only
+  /// when a batch is larger than any `activations` has held.
+  void forward(const float* inputs, int batch, float* logits, Activations& activations) const;
+  /// The same with activations of its own, freed on return.
   void forward(const float* inputs, int batch, float* logits) const;
 
   /// The convolution kernels this CPU can run, fastest first ("v4" AVX-512, "v3" AVX2, "v2"

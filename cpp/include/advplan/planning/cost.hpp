@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -11,11 +12,32 @@
 
 namespace advplan {
 
+/// What costs keep between their calls within one plan — buffers, caches such as the encoder's
+/// drawn-edge memo — one slot per cost object. A planner owns one per plan and passes it down with
+/// every batch, so it is freed with the planner and never shared between threads (plan_many's
+/// threads each plan with their own). Before it, such scratch was thread_local and lived as long
+/// as its thread.
+class CostWorkspace {
+ public:
+  /// The slot of `owner` (a cost's `this`), made on first use; an owner always asks for one type.
+  template <class T>
+  T& get(const void* owner) {
+    std::shared_ptr<void>& slot = slots_[owner];
+    if (!slot) slot = std::make_shared<T>();
+    return *static_cast<T*>(slot.get());
+  }
+
+ private:
+  std::unordered_map<const void*, std::shared_ptr<void>> slots_;
+};
+
 /// Candidate paths, each from the tree's root: their states and the per-state features a cost
-/// asked for (cached per tree node, so forward kinematics runs once per node).
+/// asked for (cached per tree node, so forward kinematics runs once per node), and the plan's
+/// CostWorkspace (a batch made without one has its own).
 class PrefixBatch {
  public:
-  PrefixBatch(int dof, int feature_size) : dof_(dof), feature_size_(feature_size) {}
+  PrefixBatch(int dof, int feature_size, std::shared_ptr<CostWorkspace> workspace = nullptr)
+      : dof_(dof), feature_size_(feature_size), workspace_(workspace ? std::move(workspace) : std::make_shared<CostWorkspace>()) {}
 
   int dof() const { return dof_; }
   int feature_size() const { return feature_size_; }
@@ -29,6 +51,10 @@ class PrefixBatch {
   /// All states of prefix i, as a (length × dof) row-major block.
   Eigen::Map<const RowMatrixXd> states(int i) const { return {state(i, 0), length(i), dof_}; }
   Eigen::Map<const RowMatrixXd> features(int i) const { return {feature(i, 0), length(i), feature_size_}; }
+  /// The plan's scratch for the costs that score this batch (mutable through a const batch: it
+  /// holds no part of the batch's value).
+  CostWorkspace& workspace() const { return *workspace_; }
+  const std::shared_ptr<CostWorkspace>& shared_workspace() const { return workspace_; }
 
   void clear() {
     states_.clear();
@@ -49,6 +75,7 @@ class PrefixBatch {
  private:
   int dof_;
   int feature_size_;
+  std::shared_ptr<CostWorkspace> workspace_;
   int open_length_ = 0;
   std::vector<double> states_;
   std::vector<double> features_;
@@ -92,8 +119,9 @@ class Cost {
   virtual void evaluate(const PrefixBatch& batch, double* out) const;
 
   /// The cost of one whole path (N × dof(), or N × any for a cost of dof() 0): computes features,
-  /// then evaluate. Throws std::invalid_argument for a path of another width, empty or not finite.
-  double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path) const;
+  /// then evaluate (with `workspace`, a planner's, or one of its own). Throws std::invalid_argument
+  /// for a path of another width, empty or not finite.
+  double evaluate_path(const Eigen::Ref<const RowMatrixXd>& path, std::shared_ptr<CostWorkspace> workspace = nullptr) const;
 
   /// A c ≥ 0 with cost(path) ≥ c · (joint-space length of the path) for every path; 0 when no such
   /// bound is known. With c > 0 the planner, once it has a solution, samples only where a cheaper
