@@ -57,18 +57,25 @@ def main(argv: list[str] | None = None) -> int:
     view.add_argument("--host", default="0.0.0.0", help="address to listen on (default: every interface)")
     view.add_argument("--iteration", type=int, default=None, help="the iteration shown first (default: the naive one)")
     args = parser.parse_args(argv)
-    if args.command in ("sphere", "human"):
-        from advplan.adversarial import ClusterLost
+    try:
+        if args.command in ("sphere", "human"):
+            from advplan.adversarial import ClusterLost
 
-        try:
-            return _experiment(args)
-        except ClusterLost as error:
-            print(f"advplan {args.command}: {error}", file=sys.stderr)
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(3)  # at once: Ray's shutdown at exit would wait on the cluster that is gone
-    if args.command == "suite":
-        return _suite(args)
+            try:
+                return _experiment(args)
+            except ClusterLost as error:
+                print(f"advplan {args.command}: {error}", file=sys.stderr)
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(3)  # at once: Ray's shutdown at exit would wait on the cluster that is gone
+        if args.command == "suite":
+            return _suite(args)
+    except KeyboardInterrupt:
+        # Every file of a run lands whole (written aside, then renamed), so what Ctrl-C leaves is the
+        # finished iterations; the plan that was running stopped within milliseconds.
+        print(f"\nadvplan {args.command}: interrupted. {args.out} keeps every finished iteration; the same command "
+              "with --resume continues from there.", file=sys.stderr)
+        return 130
     if args.command == "demo":
         from advplan.demo import run
 

@@ -74,6 +74,28 @@ def test_resume_after_kill_equals_an_uninterrupted_run(quick_run: Path, tmp_path
     assert summary["wall_time_s"] > sum(r.get("plan_seconds", 0) + r.get("train_seconds", 0) for r in resumed)
 
 
+def test_ctrl_c_stops_a_run_at_once_and_resume_equals_an_uninterrupted_run(quick_run: Path, tmp_path: Path) -> None:
+    """SIGINT while iteration 1 plans: the plan stops, the command says how to go on and exits 130,
+    and --resume gives the uninterrupted run's results."""
+    out = tmp_path / "interrupted"
+    process = subprocess.Popen([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (out / "wall_time.json").exists():  # iteration 0 is complete
+        assert process.poll() is None, "the run ended before it could be interrupted"
+        assert time.time() < deadline
+        time.sleep(0.02)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "--resume" in err and "Traceback" not in err
+    assert (out / "iteration_000" / "metrics.json").is_file() and not (out / "iteration_001").exists()
+    run_cli("sphere", "--quick", "--out", str(out), "--resume")
+    resumed = json.loads((out / "results.json").read_text())["iterations"]
+    uninterrupted = json.loads((quick_run / "results.json").read_text())["iterations"]
+    assert without_timings(resumed) == without_timings(uninterrupted)
+
+
 def test_ray_gives_the_same_results_as_local_threads(quick_run: Path, tmp_path: Path) -> None:
     import ray
 
