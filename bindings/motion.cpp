@@ -4,6 +4,8 @@
 #include "advplan/motion/motion_encoder.hpp"
 #include "numpy_io.hpp"
 
+#include <optional>
+
 namespace py = pybind11;
 using namespace advplan;
 using namespace advplan::bindings;
@@ -82,6 +84,23 @@ never change gives `samples` copies of its first state; a zero-length segment ge
           },
           py::arg("num_key_points") = 3, py::arg("samples") = 30, py::arg("normalisation") = "none",
           "An encoder for key-point paths given directly (motion capture).")
+      .def(
+          "with_goal",
+          [](const MotionEncoder& e, const ArrayD& goal) {
+            try {
+              return std::shared_ptr<MotionEncoder>(e.with_goal(as_vector(goal, "goal", 3)));
+            } catch (const std::invalid_argument& error) {
+              throw py::value_error(error.what());
+            }
+          },
+          py::arg("goal"),
+          "This encoder, also seeing where the motion goes: goal (3,), model frame (e.g. the hand at the query's goal), is\n"
+          "appended to every state's key points, so r gains the unit direction from the last key point to it; key_links\n"
+          "end in 'goal'. For behaviour relative to the goal (approach it from above) that directions alone cannot show.")
+      .def_property_readonly("goal", [](const MotionEncoder& e) -> std::optional<Eigen::Vector3d> {
+        if (!e.has_goal()) return std::nullopt;
+        return e.goal();
+      }, "The goal point of an encoder made by with_goal, else None.")
       .def_property_readonly("normalisation", [](const MotionEncoder& e) { return std::string(MotionEncoder::normalisation_name(e.normalisation())); })
       .def_property_readonly("samples", &MotionEncoder::samples)
       .def_property_readonly("edge_step", &MotionEncoder::edge_step, "Joint-space step edges are drawn at (rad); 0: none.")

@@ -84,6 +84,11 @@ class LoopSettings:
     #: that one still knows what the naive planner did wrong. The suite's tuning half chose it
     #: (docs/suite.md: +5 points in the mean last-iteration training rate, one seed).
     keep_first_network: bool = True
+    #: D also sees where each motion ends (MotionEncoder.with_goal: the unit direction from the hand
+    #: to the goal, per sample): demonstrations and fakes with their own last state's hand, the
+    #: planner's prefixes with their query's goal. For behaviour relative to the goal, such as
+    #: approaching it from above, that directions along the motion alone cannot show.
+    goal_conditioned: bool = False
     threads: int = 2
     seed: int = 0
 
@@ -129,7 +134,8 @@ Evaluation = Callable[[int, list[advplan.PlanResult], Callable[[Sequence[Query]]
 
 def make_cost(world: advplan.CollisionWorld, encoder: advplan.MotionEncoder, networks: Sequence[advplan.DiscriminatorNetwork],
               weight: float, phi: str) -> advplan.Cost:
-    """Path length, plus weight · the mean of φ(D_k(r(prefix))) over the networks, if any."""
+    """Path length, plus weight · the mean of φ(D_k(r(prefix))) over the networks, if any (a
+    goal-conditioned loop passes each query's goal_encoder)."""
     length = advplan.JointPathLength(world.robot.dof)
     if not networks:
         return length
@@ -164,17 +170,19 @@ def problem_of(world: advplan.CollisionWorld, query: Query, goal_tolerance: floa
 
 
 def _plan_chunk(world_factory: Callable[[], advplan.CollisionWorld], key_links: list[str], samples: int,
-                normalisation: str, edge_step: float, weights: list[bytes], weight: float, phi: str, planner: dict[str, Any], goal_tolerance: float,
-                base_seed: int, indices: list[int], queries: list[Query]) -> list[advplan.PlanResult]:
+                normalisation: str, edge_step: float, goal_conditioned: bool, weights: list[bytes], weight: float, phi: str,
+                planner: dict[str, Any], goal_tolerance: float, base_seed: int, indices: list[int],
+                queries: list[Query]) -> list[advplan.PlanResult]:
     """Plans some queries in a Ray worker, rebuilding the scene and the cost there (the C++ objects do
     not travel). Query i gets derive_seed(base_seed, i), as in plan_many, so results match local runs."""
     world = world_factory()
     encoder = advplan.MotionEncoder(world.robot, key_links, samples, normalisation, edge_step)
-    cost = make_cost(world, encoder, load_networks(weights), weight, phi)
+    networks = load_networks(weights)
     results = []
     for index, query in zip(indices, queries):
         settings = advplan.RrtStarSettings(**planner)
         settings.seed = advplan.derive_seed(base_seed, index)
+        cost = make_cost(world, D.goal_encoder(encoder, query.goals[0]) if goal_conditioned else encoder, networks, weight, phi)
         results.append(advplan.RrtStar(settings).solve(problem_of(world, query, goal_tolerance, cost)))
     return results
 
@@ -205,7 +213,8 @@ class AdversarialLoop:
         self.world, self.encoder, self.settings = world, encoder, settings
         self.queries = list(queries)
         self.real, self.real_groups = D.prefix_encodings(encoder, demonstrations, key_points=key_point_demonstrations,
-                                                         every_state=settings.every_state, groups=True)
+                                                         every_state=settings.every_state, groups=True,
+                                                         goal=settings.goal_conditioned)
         self.run_dir = Path(run)
         self.evaluate = evaluate
         self.progress = progress
@@ -231,8 +240,14 @@ class AdversarialLoop:
         if self.ray_address is not None:
             return self._plan_on_ray(queries, weights, base_seed)
         networks = [advplan.DiscriminatorNetwork.load(str(w)) for w in weights]
-        cost = make_cost(self.world, self.encoder, networks, self.settings.discriminator_weight, self.settings.phi)
-        problems = [problem_of(self.world, q, self.settings.goal_tolerance, cost) for q in queries]
+        s = self.settings
+        if s.goal_conditioned and networks:  # each query's prefixes see its own goal
+            problems = [problem_of(self.world, q, s.goal_tolerance, make_cost(self.world, D.goal_encoder(self.encoder, q.goals[0]),
+                                                                              networks, s.discriminator_weight, s.phi))
+                        for q in queries]
+        else:
+            cost = make_cost(self.world, self.encoder, networks, s.discriminator_weight, s.phi)
+            problems = [problem_of(self.world, q, s.goal_tolerance, cost) for q in queries]
         settings = advplan.RrtStarSettings(**self.settings.planner)
         settings.seed = base_seed
         # In slices, for a progress bar; first_index keeps every query's seed what one call would give.
@@ -268,7 +283,8 @@ class AdversarialLoop:
             for part in np.array_split(np.arange(len(queries)), chunks):
                 indices = [int(i) for i in part]
                 futures.append(remote.remote(self.world_factory, list(self.encoder.key_links), self.encoder.samples,
-                                             self.encoder.normalisation, self.encoder.edge_step, blobs,
+                                             self.encoder.normalisation, self.encoder.edge_step,
+                                             self.settings.goal_conditioned, blobs,
                                              self.settings.discriminator_weight, self.settings.phi, self.settings.planner,
                                              self.settings.goal_tolerance, base_seed, indices,
                                              [queries[i] for i in indices]))
@@ -310,6 +326,9 @@ class AdversarialLoop:
         fake, fake_groups, fake_weights = self._fake(iteration)
         training = dataclasses.replace(training or self.settings.training, seed=self.settings.training.seed + iteration,
                                        progress=self.progress)
+        if self.settings.goal_conditioned:  # three more values per sample: the direction to the goal
+            training = dataclasses.replace(training, architecture=dataclasses.replace(training.architecture,
+                                                                                      width=self.real.shape[2]))
         model, history = D.train_discriminator(self.real, fake, training, real_groups=self.real_groups,
                                                fake_groups=fake_groups, fake_weights=fake_weights)
         return model, history, len(fake)
@@ -317,7 +336,8 @@ class AdversarialLoop:
     def export(self, model: Any, path: Path) -> Path:
         """Writes a D trained by `train` as a weights file for this loop's cost (its encoder's settings
         and φ in the metadata)."""
-        return D.export_discriminator(model, path, key_links=self.encoder.key_links, phi=self.settings.phi,
+        key_links = [*self.encoder.key_links, *(["goal"] if self.settings.goal_conditioned else [])]
+        return D.export_discriminator(model, path, key_links=key_links, phi=self.settings.phi,
                                       normalisation=self.encoder.normalisation, edge_step=self.encoder.edge_step)
 
     def _fake(self, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -347,9 +367,10 @@ class AdversarialLoop:
             if iteration == 0:
                 paths += self.extra_fake_paths
             if paths:
-                x, g = D.prefix_encodings(self.encoder, paths, every_state=self.settings.every_state, groups=True)
+                x, g = D.prefix_encodings(self.encoder, paths, every_state=self.settings.every_state, groups=True,
+                                          goal=self.settings.goal_conditioned)
             else:
-                x, g = np.zeros((0, self.encoder.samples, self.encoder.width), np.float32), np.zeros(0, int)
+                x, g = np.zeros((0, self.encoder.samples, self.real.shape[2]), np.float32), np.zeros(0, int)
             self._fake_cache[iteration] = (x, g, len(paths))
         return self._fake_cache[iteration]
 

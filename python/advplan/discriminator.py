@@ -319,18 +319,40 @@ def load_discriminator(path: str | Path) -> tuple[Discriminator, dict[str, str]]
     return model, metadata
 
 
+def goal_encoder(encoder, goal_configuration: np.ndarray):
+    """`encoder` also seeing the goal (MotionEncoder.with_goal): the last key link's position in
+    goal_configuration — a path's last state for a demonstration or a planner motion, a query's
+    first goal for the planner's prefixes (a goal set made by IK to one hand pose puts the hand at
+    the same place in each)."""
+    q = np.asarray(goal_configuration, dtype=float)[None]
+    return encoder.with_goal(encoder.key_points(q)[0, -1])
+
+
+def encode_motion(encoder, path: np.ndarray, *, goal: bool = False) -> np.ndarray:
+    """r of a whole joint-space motion, as a loop's D sees it: with goal, by goal_encoder(encoder,
+    its last state)."""
+    path = np.asarray(path, dtype=float)
+    return (goal_encoder(encoder, path[-1]) if goal else encoder).encode(path)
+
+
 def prefix_encodings(encoder, paths: Sequence[np.ndarray], *, key_points: bool = False, every_state: bool = False,
-                     groups: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                     groups: bool = False, goal: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Encodings of every prefix (2 … n states) of every path, stacked: (Σ (n_i − 1), samples, width).
     Paths are joint-space (n, dof), drawn at the encoder's edge_step, or key-point paths (n, m, 3)
     with key_points=True. every_state: also the prefixes that end between a joint-space path's
     states, at every drawn state (more samples of the same motions). groups: also return each
-    sample's motion index (for train_discriminator's split by motion)."""
+    sample's motion index (for train_discriminator's split by motion). goal: each path encoded by
+    goal_encoder(encoder, its last state), so every prefix also sees where the whole motion ends
+    (joint-space paths only; width + 3)."""
+    if key_points and goal:
+        raise ValueError("prefix_encodings: goal needs joint-space paths (append the goal to key-point paths yourself)")
     if key_points:
         parts = [encoder.encode_key_point_prefixes(np.asarray(p, dtype=float)) for p in paths]
     else:
-        parts = [encoder.encode_prefixes(np.asarray(p, dtype=float), every_state=every_state) for p in paths]
-    x = np.concatenate(parts) if parts else np.zeros((0, encoder.samples, encoder.width))
+        parts = [(goal_encoder(encoder, p[-1]) if goal else encoder).encode_prefixes(np.asarray(p, dtype=float),
+                                                                                      every_state=every_state)
+                 for p in paths]
+    x = np.concatenate(parts) if parts else np.zeros((0, encoder.samples, encoder.width + (3 if goal else 0)))
     if not groups:
         return x
     return x, np.concatenate([np.full(len(part), i) for i, part in enumerate(parts)] or [np.zeros(0)]).astype(np.int64)

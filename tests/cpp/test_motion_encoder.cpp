@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <random>
 
@@ -60,6 +61,8 @@ TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
   const auto arm = std::make_shared<RobotModel>(advplan::test::load_human_arm());
   const MotionEncoder drawn(arm, {"shoulder", "elbow", "hand"}, 30, MotionEncoder::Normalisation::None, 0.15);
   const MotionEncoder other(arm, {"shoulder", "elbow", "hand"}, 20, MotionEncoder::Normalisation::MeanDirection, 0.3);
+  // The same as `drawn`, seeing a goal too: the same edges, other directions (its memo entries its own).
+  const auto towards = drawn.with_goal(Eigen::Vector3d(0.4, -0.2, 0.3));
   const int dof = arm->dof();
   std::mt19937_64 rng(12);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -76,7 +79,7 @@ TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
   }
   PrefixScratch scratch;  // one for both encoders, as a planner's cost workspace would hold
   for (int trial = 0; trial < 300; ++trial) {
-    const MotionEncoder& encoder = trial % 5 == 4 ? other : drawn;
+    const MotionEncoder& encoder = trial % 5 == 4 ? other : trial % 5 == 2 ? *towards : drawn;
     // The path to a node (60 nodes, 300 trials: many share all or part of one), every other one a state longer.
     const int node = static_cast<int>(rng() % nodes);
     std::vector<int> chain;
@@ -95,6 +98,32 @@ TEST(MotionEncoder, PrefixesSharingNodesAreEachTheEncodersToTheBit) {
       ASSERT_EQ(got[static_cast<std::size_t>(k)], expected.data()[k]) << "trial " << trial << " (" << path.rows() << " states), value " << k;
     }
   }
+}
+
+TEST(MotionEncoder, AGoalIsOneMoreKeyPointAtEveryState) {
+  const auto arm = std::make_shared<RobotModel>(advplan::test::load_human_arm());
+  const MotionEncoder plain(arm, {"shoulder", "elbow", "hand"}, 30, MotionEncoder::Normalisation::None, 0.15);
+  const Eigen::Vector3d goal(0.4, -0.2, 0.3);
+  const auto towards = plain.with_goal(goal);
+  EXPECT_EQ(towards->width(), plain.width() + 3);
+  EXPECT_EQ(towards->key_links(), (std::vector<std::string>{"shoulder", "elbow", "hand", "goal"}));
+  RowMatrixXd path(3, 7);
+  path << 0, 0, 0, 0, 0, 0, 0, 0.4, 0.6, -0.2, 0.9, 0, 0, 0, 0.8, 1.2, 0.1, 1.2, 0, 0, 0;
+  const RowMatrixXd drawn = plain.drawn(path);
+  const RowMatrixXd points = plain.key_points(drawn);
+  RowMatrixXd with_goal(points.rows(), points.cols() + 3);
+  with_goal << points, goal.transpose().replicate(points.rows(), 1);
+  EXPECT_EQ(towards->key_points(drawn), with_goal);
+  // r is the key-point encoder's of the points with the goal appended; the last segment's direction
+  // at the last sample is the unit vector from the hand to the goal.
+  const MotionEncoder four(4, 30);
+  const RowMatrixXd r = towards->encode(path);
+  EXPECT_EQ(r, four.encode_key_points(with_goal));
+  const Eigen::Vector3d hand = points.row(points.rows() - 1).segment<3>(6).transpose();
+  EXPECT_TRUE(r.row(29).segment<3>(6).transpose().isApprox((goal - hand).normalized(), 1e-12));
+  EXPECT_THROW(towards->with_goal(goal), std::invalid_argument);
+  EXPECT_THROW(plain.with_goal(Eigen::Vector3d(0, NAN, 0)), std::invalid_argument);
+  EXPECT_THROW(MotionEncoder(3, 30).with_goal(goal), std::invalid_argument);
 }
 
 }  // namespace

@@ -138,6 +138,35 @@ def test_cpp_inference_matches_pytorch(tmp_path: Path, arm, encoder) -> None:
     assert cost.evaluate_path(motions[:1]) == 0.0
 
 
+def test_a_goal_conditioned_network_sees_the_goal_and_refuses_an_encoder_without_it(tmp_path: Path, arm) -> None:
+    """D trained with the goal appended (LoopSettings.goal_conditioned) takes width 9 and key links
+    ending in 'goal'; the planner's cost with a query's goal_encoder is φ(D) of the motion encoded
+    toward that goal; the encoder without the goal is refused, naming the difference."""
+    encoder = advplan.MotionEncoder(arm, edge_step=0.15)
+    path = np.array([[0, 0, 0, 0, 0, 0, 0], [0.4, 0.6, -0.2, 0.9, 0, 0, 0], [0.8, 1.2, 0.1, 1.2, 0, 0, 0.0]])
+    towards = D.goal_encoder(encoder, path[-1])
+    np.testing.assert_array_equal(towards.goal, arm.link_positions(path[-1], ["hand"])[0])
+    assert towards.width == 9 and towards.key_links == ["shoulder", "elbow", "hand", "goal"]
+    np.testing.assert_array_equal(D.encode_motion(encoder, path, goal=True), towards.encode(path))
+    x = D.prefix_encodings(encoder, [path, path[::-1]], every_state=True, goal=True)
+    assert x.shape[1:] == (30, 9)
+    # The hand's direction to the goal, at the last sample of the whole motion: zero (it is there).
+    np.testing.assert_allclose(towards.encode(path)[-1, 6:], 0.0, atol=1e-12)
+    torch.manual_seed(0)
+    model = D.Discriminator(D.Architecture(width=9))
+    weights = D.export_discriminator(model, tmp_path / "goal.safetensors", key_links=towards.key_links, edge_step=0.15)
+    network = advplan.DiscriminatorNetwork.load(str(weights))
+    cost = advplan.DiscriminatorCost(towards, network)
+    p = model.probability(towards.encode(path)[None])[0]
+    assert cost.evaluate_path(path) == pytest.approx(-np.log(p), rel=1e-4)
+    with pytest.raises(ValueError, match=r"the network takes 30 × 9 inputs, the encoder makes 30 × 6"):
+        advplan.DiscriminatorCost(encoder, network)
+    with pytest.raises(ValueError, match="goal needs joint-space paths"):
+        D.prefix_encodings(encoder, [np.zeros((3, 3, 3))], key_points=True, goal=True)
+    with pytest.raises(ValueError, match="has a goal already"):
+        towards.with_goal(np.zeros(3))
+
+
 def write_safetensors(path: Path, header: dict, data: bytes) -> None:
     raw = json.dumps(header).encode()
     path.write_bytes(struct.pack("<Q", len(raw)) + raw + data)

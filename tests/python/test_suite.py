@@ -14,7 +14,7 @@ import pytest
 
 import advplan
 from advplan import runs
-from advplan.adversarial import AdversarialLoop, LoopSettings
+from advplan.adversarial import AdversarialLoop, LoopSettings, with_loop
 from advplan.experiments import suite
 
 
@@ -109,6 +109,20 @@ def test_on_a_tiny_scene_the_learned_cost_beats_naive_over_three_seeds(tmp_path:
     with pytest.raises(subprocess.CalledProcessError):
         subprocess.run([sys.executable, "-m", "advplan.cli", "suite", "--scene", "no_such_scene", "--out", str(out)],
                        capture_output=True, check=True, timeout=60)
+
+
+def test_a_goal_conditioned_loop_trains_and_plans_with_the_goal(tmp_path: Path) -> None:
+    """LoopSettings.goal_conditioned through a quick approach scene: iteration 1's network reads
+    the direction to the goal (width 9, key links ending in 'goal'), the loop plans with it, and the
+    diagnosis encodes motions the way the network was trained."""
+    settings = with_loop(suite.SuiteSettings.quick(), goal_conditioned=True)
+    report = suite.run_suite(settings, tmp_path / "suite", ["panda_approach"], [0], progress=False)
+    (entry,) = report["scenes"]
+    network = advplan.DiscriminatorNetwork.load(str(tmp_path / "suite" / "panda_approach" / "seed_0" / "iteration_001" /
+                                                    "weights.safetensors"))
+    assert network.width == 9 and json.loads(network.metadata["key_links"])[-1] == "goal"
+    last = entry["iterations"][-1]
+    assert last["training"]["queries"] > 0 and 0 <= last["d_heldout_auc"] <= 1
 
 
 def test_pooled_counts_queries_not_seeds() -> None:

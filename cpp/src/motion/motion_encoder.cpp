@@ -99,6 +99,19 @@ MotionEncoder::MotionEncoder(std::shared_ptr<const RobotModel> robot, const std:
   for (const auto& link : key_links) key_links_.push_back(robot_->link_index(link));
 }
 
+std::shared_ptr<MotionEncoder> MotionEncoder::with_goal(const Eigen::Vector3d& goal) const {
+  if (!robot_) throw std::invalid_argument("MotionEncoder::with_goal: a key-point encoder has no robot; append the goal to the key points");
+  if (has_goal_) throw std::invalid_argument("MotionEncoder::with_goal: the encoder has a goal already");
+  if (!goal.allFinite()) throw std::invalid_argument("MotionEncoder::with_goal: goal contains NaN or infinity");
+  auto out = std::make_shared<MotionEncoder>(*this);
+  out->has_goal_ = true;
+  out->goal_ = goal;
+  out->num_key_points_ = num_key_points_ + 1;
+  out->key_link_names_.push_back("goal");
+  out->id_ = next_encoder_id();  // its memo entries are its own: the directions include the goal's
+  return out;
+}
+
 const char* MotionEncoder::normalisation_name(Normalisation normalisation) {
   return normalisation == Normalisation::MeanDirection ? "mean_direction" : "none";
 }
@@ -152,7 +165,10 @@ std::size_t PrefixScratch::bytes() const {
   return total;
 }
 
-void MotionEncoder::key_points_of(const double* q, double* out) const { robot_->link_origins_unchecked(q, key_links_, out); }
+void MotionEncoder::key_points_of(const double* q, double* out) const {
+  robot_->link_origins_unchecked(q, key_links_, out);
+  if (has_goal_) Eigen::Map<Eigen::Vector3d>(out + 3 * key_links_.size()) = goal_;
+}
 
 int MotionEncoder::edge_pieces(const double* a, const double* b) const {
   if (edge_step_ <= 0) return 1;

@@ -321,7 +321,11 @@ class SceneExperiment:
         oracle = [float(np.mean([r.status == advplan.PlanStatus.exact for r in self.plan_seeing(q, g, advplan.derive_seed(s.seed, 5), 1)]))
                   if q else float("nan") for q, g in ((train, train_goals), (heldout, heldout_goals))]
         encoder = advplan.MotionEncoder(self.robot, list(scene.key_links), edge_step=s.edge_step)
-        heldout_real = [encoder.encode(p) for p in heldout_demos]
+
+        def encode(path: np.ndarray) -> np.ndarray:  # as the loop's D sees a motion
+            return D.encode_motion(encoder, path, goal=s.loop.goal_conditioned)
+
+        heldout_real = [encode(p) for p in heldout_demos]
         naive: dict[str, Any] = {}  # the naive training plans, encoded once, and which show the behaviour
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
@@ -341,15 +345,15 @@ class SceneExperiment:
             if weights.is_file():
                 network = advplan.DiscriminatorNetwork.load(str(weights))
                 planned = [r.path for r in held if len(r.path) >= 2]
-                record["d_heldout_auc"] = heldout_auc(network, heldout_real, [encoder.encode(p) for p in planned])
+                record["d_heldout_auc"] = heldout_auc(network, heldout_real, [encode(p) for p in planned])
                 # Does D rank the planner's motions by the behaviour? Its AUC on the naive training
                 # plans that show it against those that do not (NaN when all or none do).
                 if "encoded" not in naive:  # a resumed run reads them from iteration 0's folder
                     paths = load_paths(self.run_dir / "iteration_000" / "paths.npz")
                     naive.setdefault("shown", [self.shows_behaviour(p, g) for p, g in zip(paths, train_goals)])
-                    naive["encoded"] = _encodings(encoder, paths)
+                    naive["encoded"] = _encodings(encode, paths)
                 record["d_behaviour_auc_naive"] = _behaviour_auc(network, naive["encoded"], naive["shown"])
-                record["d_behaviour_auc"] = _behaviour_auc(network, _encodings(encoder, [r.path for r in results]), shown)
+                record["d_behaviour_auc"] = _behaviour_auc(network, _encodings(encode, [r.path for r in results]), shown)
             return record
 
         loop = AdversarialLoop(self.free, encoder, demonstrations, train, s.loop.for_run(s.seed), self.run_dir, evaluate,
@@ -364,9 +368,9 @@ class SceneExperiment:
         return summary
 
 
-def _encodings(encoder: advplan.MotionEncoder, paths: Sequence[np.ndarray]) -> list[np.ndarray | None]:
+def _encodings(encode: Callable[[np.ndarray], np.ndarray], paths: Sequence[np.ndarray]) -> list[np.ndarray | None]:
     """r of each path, None where a path has fewer than two states (an unsolved plan)."""
-    return [encoder.encode(p) if len(p) >= 2 else None for p in paths]
+    return [encode(p) if len(p) >= 2 else None for p in paths]
 
 
 def _behaviour_auc(network: advplan.DiscriminatorNetwork, encodings: Sequence[np.ndarray | None], shown: Sequence[bool]) -> float:
@@ -519,6 +523,7 @@ ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
     "the sphere study's settings": lambda s: with_loop(s, keep_first_network=False),
     "+ discriminator weight 10": lambda s: with_loop(s, keep_first_network=False, discriminator_weight=10.0),
     "+ iteration 1's network kept in the ensemble (the defaults)": lambda s: s,
+    "+ D sees the goal (the direction from the hand to it)": lambda s: with_loop(s, goal_conditioned=True),
 }
 
 

@@ -66,6 +66,16 @@ class MotionEncoder {
   MotionEncoder(std::shared_ptr<const RobotModel> robot, const std::vector<std::string>& key_links, int samples,
                 Normalisation normalisation = Normalisation::None, double edge_step = 0.0);
 
+  /// This encoder, also seeing where the motion goes: `goal` (model frame, metres; e.g. the hand's
+  /// position at the query's goal) appended to every state's key points, so that r gains, per
+  /// sample, the unit direction from the last key point to the goal — how the hand approaches it,
+  /// which directions along the motion alone cannot show. Its key links end in "goal" (what a weight
+  /// file records, so a network trained without the goal is refused). Robot encoders only; throws
+  /// std::invalid_argument for a non-finite goal or an encoder that has one already.
+  std::shared_ptr<MotionEncoder> with_goal(const Eigen::Vector3d& goal) const;
+  bool has_goal() const { return has_goal_; }
+  const Eigen::Vector3d& goal() const { return goal_; }
+
   int samples() const { return samples_; }
   int num_key_points() const { return num_key_points_; }
   /// Values per resampled state: 3 (m − 1).
@@ -125,6 +135,8 @@ class MotionEncoder {
   int samples_;
   Normalisation normalisation_;
   double edge_step_ = 0.0;
+  bool has_goal_ = false;
+  Eigen::Vector3d goal_ = Eigen::Vector3d::Zero();
   std::uint64_t id_;  ///< names this encoder's entries in the per-thread edge memo
 };
 
