@@ -207,8 +207,11 @@ def ablation_study(out: Path, variants: Sequence[str], seeds: Sequence[int], onl
             raise RunFolderError(f"{path}: not an ablation's results (no list of variants)")
         if previous.get("seeds") == list(seeds):
             for i, row in enumerate(previous["variants"]):
-                if not (isinstance(row, dict) and isinstance(row.get("variant"), str) and isinstance(row.get("iterations"), list)):
-                    raise RunFolderError(f"{path}: variants[{i}] is not an ablation row (a variant's name and its iterations)")
+                # A row: a variant's name and its iterations (a study's), or its scenes' (the suite's).
+                if not (isinstance(row, dict) and isinstance(row.get("variant"), str)
+                        and (isinstance(row.get("iterations"), list) or isinstance(row.get("scenes"), dict))):
+                    raise RunFolderError(f"{path}: variants[{i}] is not an ablation row (a variant's name and its "
+                                         "iterations, or its scenes')")
                 earlier[row["variant"]] = row
     rows = [run(index, name) if only is None or name in only else earlier[name]
             for index, name in enumerate(variants) if only is None or name in only or name in earlier]

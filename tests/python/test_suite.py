@@ -166,3 +166,17 @@ def test_the_readme_and_docs_quote_the_committed_suite_tables() -> None:
             assert line in page
     report = json.loads((repo / "docs" / "results" / "suite" / "results.json").read_text())
     assert [e["name"] for e in report["scenes"]] == suite.REPORTING and len(report["seeds"]) >= 3
+
+
+def test_an_ablation_run_for_one_variant_keeps_the_suites_earlier_rows(tmp_path: Path) -> None:
+    """The suite's rows hold their scenes' iterations, not a study's: running one variant more
+    beside a committed ablation keeps them (it was refused as 'not an ablation row')."""
+    earlier = {"variant": "first", "folder": "0", "wall_time_s": 5.0, "scenes": {"a": [{"iteration": 0}]}}
+    runs.write_json(tmp_path / "results.json", {"seeds": [0], "variants": [earlier]})
+    summary = runs.ablation_study(tmp_path, ["first", "second"], [0], ["second"],
+                                  lambda index, name: {"variant": name, "folder": f"{index}", "scenes": {}},
+                                  lambda s: "table\n")
+    assert [row["variant"] for row in summary["variants"]] == ["first", "second"] and summary["variants"][0] == earlier
+    runs.write_json(tmp_path / "results.json", {"seeds": [0], "variants": [{"variant": "broken"}]})
+    with pytest.raises(runs.RunFolderError, match=r"variants\[0\] is not an ablation row"):
+        runs.ablation_study(tmp_path, ["broken"], [0], [], lambda index, name: {}, lambda s: "")
