@@ -8,7 +8,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 #: Where design.md's short names are relative to (`experiments/suite.py`, `simd/dispatch.hpp`, …).
-ROOTS = (REPO, REPO / "python" / "advplan", REPO / "cpp" / "src", REPO / "cpp" / "include", REPO / "cpp" / "include" / "advplan")
+ROOTS = (REPO, REPO / "docs", REPO / "tools", REPO / "python" / "advplan", REPO / "cpp" / "src", REPO / "cpp" / "include",
+         REPO / "cpp" / "include" / "advplan")
 PATH_LIKE = re.compile(r"^[\w.*<>-]+(/[\w.*<>-]*)+$|^[\w-]+\.(py|cpp|hpp|md|json|toml|txt|sh)$")
 
 
@@ -25,7 +26,7 @@ def exists(name: str) -> bool:
         if "*" in name:
             if list(root.glob(name)):
                 return True
-        elif (root / name).exists():
+        elif (root / name).exists() or (root / f"{name}.py").is_file():  # a file, or a module: experiments/suite
             return True
     return False
 
@@ -42,4 +43,30 @@ def test_the_path_check_can_fail() -> None:
     assert named_paths("see `cpp/src/planning/rrt_star.cpp` and `experiments/gone.py`, not `RrtStar`") == [
         "cpp/src/planning/rrt_star.cpp", "experiments/gone.py"]
     assert exists("cpp/src/planning/rrt_star.cpp") and exists("experiments/suite.py") and exists("cpp/src/<area>/")
-    assert not exists("experiments/gone.py")
+    assert not exists("experiments/gone.py") and not exists("experiments/gone") and exists("experiments/sphere")
+
+
+def slug(header: str) -> str:
+    """GitHub's anchor of a header: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"[^\w\- ]", "", header.strip().lower()).replace(" ", "-")
+
+
+def test_every_link_in_the_readme_and_docs_resolves() -> None:
+    """The README and the pages under docs/ link to each other and to the repository's files: each
+    relative link's file exists, and a link to a header names one the page has."""
+    pages = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md")), REPO / "benchmarks" / "README.md"]
+    broken = []
+    for page in pages:
+        for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+            if re.match(r"^(https?:|mailto:)", target):
+                continue
+            file, _, anchor = target.partition("#")
+            resolved = (page.parent / file).resolve() if file else page
+            if not resolved.exists():
+                broken.append(f"{page.name}: {target}")
+            elif anchor and resolved.suffix == ".md":
+                headers = [slug(line.lstrip("#")) for line in resolved.read_text().splitlines() if line.startswith("#")]
+                if anchor not in headers:
+                    broken.append(f"{page.name}: {target} (no such header)")
+    assert not broken, broken
+    assert slug("## Building: portable by default".lstrip("#")) == "building-portable-by-default"

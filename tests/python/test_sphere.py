@@ -252,14 +252,14 @@ def test_learning_beats_naive_planning_over_several_seeds(tmp_path: Path) -> Non
     assert placement["name"] == "default" and {"success_rate_sd", "heldout_success_rate_sd"} <= set(placement["iterations"][1])
 
 
-def test_the_readme_quotes_the_committed_study_pooled() -> None:
-    """The README's sphere tables are the committed results.md's rows, and the figures its summary
-    quotes are the pooled rates of the committed JSON (successes / plans over the seeds)."""
+def test_the_readme_and_docs_quote_the_committed_study_pooled() -> None:
+    """docs/sphere.md's tables are the committed results.md's rows, and the figures the README's
+    summary quotes are the pooled rates of the committed JSON (successes / plans over the seeds)."""
     repo = Path(__file__).resolve().parents[2]
-    readme = (repo / "README.md").read_text()
+    readme, page = (repo / "README.md").read_text(), (repo / "docs" / "sphere.md").read_text()
     table = (repo / "docs" / "results" / "sphere" / "results.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| iteration")]
-    assert len(rows) == 22 and all(row in readme for row in rows)
+    assert len(rows) == 22 and all(row in page for row in rows)
     study = json.loads((repo / "docs" / "results" / "sphere" / "results.json").read_text())
     later = [row for p in study["placements"] for row in p["iterations"][1:]]
     assert all(len(p["heldout_queries"]) == len(study["seeds"]) for p in study["placements"])  # counts per seed
