@@ -48,7 +48,7 @@ suite: setup
 human: setup
 	$(VENV)/bin/advplan human --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --goal both --out runs/human --resume
 
-# The human ablation (README, "Learning to be human"): each remedy of the loop added to the defaults, on the
+# The human ablation (docs/human.md): each remedy of the loop added to the defaults, on the
 # validation split, 3 seeds × 5 iterations → runs/human-ablation (≈ 75 min).
 human-ablation: setup
 	$(VENV)/bin/advplan human --ablation --data $(MOCAP) --seeds 3 --test-subjects $(TEST_SUBJECTS) --out runs/human-ablation --resume

@@ -129,13 +129,13 @@ class HumanSettings:
     posture_training: D.TrainingSettings = field(default_factory=lambda: D.TrainingSettings(
         epochs=300, architecture=POSTURE_ARCHITECTURE, progress=False))
     #: Weight 1, not the sphere's 5: with 5 the planner chases a weak early D into detours and the
-    #: RMSE doubles at iteration 1 (README, "Learning to be human"). Every plan (the fakes and the
+    #: RMSE doubles at iteration 1 (docs/human.md). Every plan (the fakes and the
     #: evaluated ones) ends with 200 shortcut attempts, each kept only where the whole objective
     #: (length + D's term + goal cost) goes down: RRT*'s 2,000 iterations leave joint-space zigzags no
     #: person makes. Chosen on the validation split (seeds 0 and 1, 300 queries, 5 iterations):
     #: elbow RMSE at iteration 5 0.0789 / 0.0468 m without, 0.0718 / 0.0440 m with (naive 0.0952 /
     #: 0.0504 → 0.0865 / 0.0472); the swivel error at the goal 14.4° / 12.7° → 14.9° / 13.7°.
-    # The human study's own loop (its ablation chose it; the README's "Learning to be human"): the
+    # The human study's own loop (its ablation chose it; docs/human.md): the
     # paper's, with shortcutting.
     loop: LoopSettings = field(default_factory=lambda: LoopSettings.paper(
         iterations=10, planner={"max_iterations": 2000, "range": 0.5, "resolution": 0.02, "shortcut_attempts": 200,
@@ -833,7 +833,7 @@ def plot_rmse(summary: dict[str, Any], out: Path) -> None:
 
 # ---- what each remedy of the loop is worth here ----
 
-#: The ablation (README, "Learning to be human"): the defaults, then each with one of the remedies
+#: The ablation (docs/human.md): the defaults, then each with one of the remedies
 #: for iterations that hold (issue 12; the sphere's ablation removes them one at a time from its
 #: defaults, where they are on) added, on the validation split and the same seeds.
 ABLATIONS: dict[str, Callable[[HumanSettings], HumanSettings]] = {
@@ -847,7 +847,7 @@ ABLATIONS: dict[str, Callable[[HumanSettings], HumanSettings]] = {
 def ablation_settings(settings: HumanSettings) -> HumanSettings:
     """The scale the ablation runs at: the validation split (the test trials never looked at; a
     quarter of the training trials held out in their place), 300 training queries, 150 validation
-    motions, 5 iterations — that of the validation runs which chose the defaults (README)."""
+    motions, 5 iterations — that of the validation runs which chose the defaults (docs/human.md)."""
     return with_loop(dataclasses.replace(settings, validation=True, max_training_queries=300, max_test_motions=150),
                      iterations=5)
 

@@ -76,7 +76,7 @@ class SphereSettings:
     edge_step: float = 0.15
     loop: LoopSettings = field(default_factory=lambda: LoopSettings(
         iterations=10, discriminator_weight=5.0,
-        # Chosen on the default placement's training queries (README: the sphere's ablation):
+        # Chosen on the default placement's training queries (docs/sphere.md: the ablation):
         # D trains on every drawn state's prefix, half the fakes' weight stays on the naive
         # motions, D gets at least 300 gradient steps however few the prefixes, and the planner's
         # term is the mean φ of the last 3 networks (the ablation: lowest success after the peak
@@ -448,7 +448,7 @@ def plot_study(study: dict[str, Any], out: Path) -> None:
 
 # ---- what each part of the method is worth ----
 
-#: The ablation (README, "Iterations that hold"): the defaults, then each without one part, then each
+#: The ablation (docs/sphere.md, "Iterations that hold"): the defaults, then each without one part, then each
 #: with one more remedy (those the human ablation adds), on the default placement and the same
 #: seeds. Each entry edits the default settings.
 ABLATIONS: dict[str, Callable[[SphereSettings], SphereSettings]] = {
