@@ -70,3 +70,20 @@ def test_every_link_in_the_readme_and_docs_resolves() -> None:
                     broken.append(f"{page.name}: {target} (no such header)")
     assert not broken, broken
     assert slug("## Building: portable by default".lstrip("#")) == "building-portable-by-default"
+
+
+def test_the_guides_python_blocks_run_and_do_what_their_comments_say() -> None:
+    """docs/guide.md's examples, from the page itself, each in a namespace of its own."""
+    import time
+
+    import advplan
+
+    blocks = re.findall(r"^```python\n(.*?)^```", (REPO / "docs" / "guide.md").read_text(), flags=re.MULTILINE | re.DOTALL)
+    assert blocks
+    for number, block in enumerate(blocks, start=1):
+        names: dict = {"__name__": "guide"}
+        started = time.perf_counter()
+        exec(compile(block, f"docs/guide.md python block {number}", "exec"), names)  # noqa: S102
+        if "token" in names:  # the stopping example: stopped with a path, long before its 60 s
+            result = names["result"]
+            assert result.stopped and result.status == advplan.PlanStatus.exact and time.perf_counter() - started < 30
