@@ -89,6 +89,10 @@ class LoopSettings:
     #: planner's prefixes with their query's goal. For behaviour relative to the goal, such as
     #: approaching it from above, that directions along the motion alone cannot show.
     goal_conditioned: bool = False
+    #: Each query planned this many times, from independent seeds, and the plan of lowest cost (the
+    #: objective's, as the planner reports it) kept: a search that finds the objective's low ground
+    #: more often, at `restarts` times the planning. 1: one plan (the seeds as before).
+    restarts: int = 1
     threads: int = 2
     seed: int = 0
 
@@ -230,6 +234,8 @@ class AdversarialLoop:
             raise ValueError(f"naive_fake_share must lie in (0, 1) or be None, got {settings.naive_fake_share}")
         if settings.ensemble < 1:
             raise ValueError(f"ensemble must be ≥ 1, got {settings.ensemble}")
+        if settings.restarts < 1:
+            raise ValueError(f"restarts must be ≥ 1, got {settings.restarts}")
 
     # ---- planning ----
     def plan(self, queries: Sequence[Query], weights: Sequence[Path], iteration: int, salt: int = 0) -> list[advplan.PlanResult]:
@@ -237,6 +243,15 @@ class AdversarialLoop:
         base_seed = advplan.derive_seed(self.settings.seed + salt, iteration)
         if self.goal_costs is not None and iteration > 0:
             queries = [dataclasses.replace(q, goal_costs=self.goal_costs(q)) for q in queries]
+        restarts = self.settings.restarts if weights else 1  # the naive planner's plans stay one each
+        best = self._plan_once(queries, weights, base_seed)
+        for restart in range(1, restarts):
+            again = self._plan_once(queries, weights, advplan.derive_seed(base_seed, 1_000_000 + restart))
+            best = [b if not (a.status == advplan.PlanStatus.exact and (b.status != advplan.PlanStatus.exact or a.cost < b.cost))
+                    else a for a, b in zip(again, best, strict=True)]
+        return best
+
+    def _plan_once(self, queries: Sequence[Query], weights: Sequence[Path], base_seed: int) -> list[advplan.PlanResult]:
         if self.ray_address is not None:
             return self._plan_on_ray(queries, weights, base_seed)
         networks = [advplan.DiscriminatorNetwork.load(str(w)) for w in weights]

@@ -87,6 +87,39 @@ def test_keep_first_network_keeps_iteration_one_in_the_ensemble(tmp_path: Path, 
     assert members[True] == [[], [1], [1, 2], [1, 3], [1, 4], [1, 5]]
 
 
+def test_restarts_keep_each_querys_cheapest_plan(tmp_path: Path, arm) -> None:
+    """With restarts=2 a query's plan is the cheaper of two, the first of which is the plan one
+    restart gives (the same seed): never dearer than it, and cheaper somewhere; the naive planner
+    (no networks) plans once."""
+    import torch
+
+    from advplan import discriminator as D
+
+    world = advplan.CollisionWorld(arm)
+    world.add_obstacle("sphere", advplan.Shape.sphere(0.12), np.array([0.25, -0.28, 0.1]))
+    encoder = advplan.MotionEncoder(arm, edge_step=0.15)
+    torch.manual_seed(0)
+    weights = D.export_discriminator(D.Discriminator(), tmp_path / "d.safetensors", key_links=encoder.key_links, edge_step=0.15)
+    rng = np.random.default_rng(2)
+    queries = [advplan.adversarial.Query(*rng.uniform(0.4 * arm.lower_limits, 0.4 * arm.upper_limits, (2, 7)))
+               for _ in range(8)]
+    demos = [np.linspace(np.zeros(7), np.full(7, 0.3), 5)]
+    plans = {}
+    for restarts in (1, 2):
+        settings = LoopSettings(restarts=restarts, planner={**LoopSettings().planner, "max_iterations": 300})
+        loop = AdversarialLoop(world, encoder, demos, queries, settings, tmp_path / f"r{restarts}", progress=False)
+        plans[restarts] = loop.plan(queries, [weights], iteration=1)
+        if restarts == 2:
+            naive = loop.plan(queries, [], iteration=0)
+    one, best = [r.cost for r in plans[1]], [r.cost for r in plans[2]]
+    assert all(b <= a for a, b in zip(one, best)) and any(b < a for a, b in zip(one, best)), (one, best)
+    assert [r.path.tobytes() for r in naive] == [r.path.tobytes() for r in AdversarialLoop(
+        world, encoder, demos, queries, LoopSettings(planner={**LoopSettings().planner, "max_iterations": 300}),
+        tmp_path / "r0", progress=False).plan(queries, [], iteration=0)]
+    with pytest.raises(ValueError, match="restarts must be ≥ 1"):
+        AdversarialLoop(world, encoder, demos, queries, LoopSettings(restarts=0), tmp_path / "bad", progress=False)
+
+
 def test_on_a_tiny_scene_the_learned_cost_beats_naive_over_three_seeds(tmp_path: Path, shared_data: Path) -> None:
     """panda_box, quick: 6 training queries a seed. Measured: naive 1 of 18 pooled, iteration 1 12 of 18."""
     out = tmp_path / "suite"

@@ -524,6 +524,7 @@ ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
     "+ discriminator weight 10": lambda s: with_loop(s, keep_first_network=False, discriminator_weight=10.0),
     "+ iteration 1's network kept in the ensemble (the defaults)": lambda s: s,
     "+ D sees the goal (the direction from the hand to it)": lambda s: with_loop(s, goal_conditioned=True),
+    "+ the cheapest of 2 plans per query (2× the planning)": lambda s: with_loop(s, restarts=2),
 }
 
 
