@@ -57,7 +57,8 @@ class LoopSettings:
     """The loop's settings. The defaults are what the sphere study chose, with what the suite's
     tuning half added (docs/suite.md): weight 5, every drawn state's prefix, half the fakes' weight
     on the naive motions, the mean φ of 3 networks of which one is iteration 1's, ≥ 300 gradient
-    steps, 1,200 planner iterations. `LoopSettings.paper()` is the paper's loop."""
+    steps, 1,200 planner iterations, the cheaper of 2 plans per query. `LoopSettings.paper()` is the
+    paper's loop."""
 
     iterations: int = 6
     discriminator_weight: float = 5.0
@@ -91,8 +92,10 @@ class LoopSettings:
     goal_conditioned: bool = False
     #: Each query planned this many times, from independent seeds, and the plan of lowest cost (the
     #: objective's, as the planner reports it) kept: a search that finds the objective's low ground
-    #: more often, at `restarts` times the planning. 1: one plan (the seeds as before).
-    restarts: int = 1
+    #: more often, at `restarts` times the planning (the naive planner plans once). 1: one plan, the
+    #: seeds as before. The suite's tuning half chose 2 (docs/suite.md: most missed plans were the
+    #: search's, the objective already preferred the behaviour).
+    restarts: int = 2
     threads: int = 2
     seed: int = 0
 
@@ -101,7 +104,7 @@ class LoopSettings:
         """The paper's loop: weight 1, a fresh D on every planner motion alike (prefixes ending at
         nodes, 10 epochs however few the samples), the newest network alone, 2,000 planner iterations."""
         return cls(**{"iterations": 3, "discriminator_weight": 1.0, "naive_fake_share": None, "every_state": False,
-                      "ensemble": 1, "keep_first_network": False, "training": D.TrainingSettings(progress=False),
+                      "ensemble": 1, "keep_first_network": False, "restarts": 1, "training": D.TrainingSettings(progress=False),
                       "planner": {"max_iterations": 2000, "range": 0.5, "resolution": 0.02, **LOOP_NEIGHBOURS}, **changes})
 
     def to_json(self) -> dict[str, Any]:

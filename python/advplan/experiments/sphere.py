@@ -81,7 +81,9 @@ class SphereSettings:
         # motions, D gets at least 300 gradient steps however few the prefixes, and the planner's
         # term is the mean φ of the last 3 networks (the ablation: lowest success after the peak
         # 96.5 % against 93.9 % with the newest alone, at ≈ 1.3× the planning time).
-        every_state=True, naive_fake_share=0.5, ensemble=3, keep_first_network=False,
+        # (The suite's later choices, keep_first_network and restarts, are pinned off: the study's
+        # committed figures were made without them.)
+        every_state=True, naive_fake_share=0.5, ensemble=3, keep_first_network=False, restarts=1,
         training=D.TrainingSettings(progress=False, min_steps=300),
         # A connection radius beyond the step lets choose-parent and rewiring pick among many
         # prefixes, which is how the discriminator shapes the tree; with neighbours only within
@@ -93,7 +95,7 @@ class SphereSettings:
     def quick(cls) -> SphereSettings:
         """A few queries and small budgets: for tests and CI."""
         loop = LoopSettings(iterations=1, discriminator_weight=5.0, every_state=True, naive_fake_share=0.5, ensemble=1,
-                            keep_first_network=False, planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
+                            keep_first_network=False, restarts=1, planner={"max_iterations": 400, "range": 0.5, "resolution": 0.05, **LOOP_NEIGHBOURS},
                             training=D.TrainingSettings(epochs=2, min_steps=100, progress=False))
         return cls(starts=3, goals=4, heldout_starts=1, heldout_goals=4, goal_set_size=4, check_resolution=0.02,
                    loop=loop)

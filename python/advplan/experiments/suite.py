@@ -520,11 +520,11 @@ def plot_suite(report: dict[str, Any], out: Path) -> None:
 #: study's settings, the same with a larger weight on D, and with iteration 1's network kept in the
 #: ensemble — which the tuning half chose, so it is LoopSettings' default now.
 ABLATIONS: dict[str, Callable[[SuiteSettings], SuiteSettings]] = {
-    "the sphere study's settings": lambda s: with_loop(s, keep_first_network=False),
-    "+ discriminator weight 10": lambda s: with_loop(s, keep_first_network=False, discriminator_weight=10.0),
-    "+ iteration 1's network kept in the ensemble (the defaults)": lambda s: s,
-    "+ D sees the goal (the direction from the hand to it)": lambda s: with_loop(s, goal_conditioned=True),
-    "+ the cheapest of 2 plans per query (2× the planning)": lambda s: with_loop(s, restarts=2),
+    "the sphere study's settings": lambda s: with_loop(s, keep_first_network=False, restarts=1),
+    "+ discriminator weight 10": lambda s: with_loop(s, keep_first_network=False, discriminator_weight=10.0, restarts=1),
+    "+ iteration 1's network kept in the ensemble": lambda s: with_loop(s, restarts=1),
+    "+ D sees the goal (the direction from the hand to it)": lambda s: with_loop(s, goal_conditioned=True, restarts=1),
+    "+ the cheapest of 2 plans per query (2× the planning; the defaults)": lambda s: with_loop(s, restarts=2),
 }
 
 
