@@ -329,7 +329,9 @@ class SceneExperiment:
         naive: dict[str, Any] = {}  # the naive training plans, encoded once, and which show the behaviour
 
         def evaluate(iteration: int, results: list[advplan.PlanResult], plan, folder: Path) -> dict[str, Any]:
+            started = time.perf_counter()
             held = plan(heldout)
+            held_seconds = time.perf_counter() - started  # wall clock, as plan_seconds: every restart's plans
             shown = [self.succeeded(r, g) for r, g in zip(results, train_goals)]
             held_shown = [self.succeeded(r, g) for r, g in zip(held, heldout_goals)]
             record: dict[str, Any] = {
@@ -337,7 +339,7 @@ class SceneExperiment:
                 "heldout_successes": int(sum(held_shown)), "heldout_queries": len(held_shown),
                 "heldout_success_rate": float(np.mean(held_shown)) if held_shown else float("nan"),
                 "heldout_solved": float(np.mean([r.status == advplan.PlanStatus.exact for r in held])) if held else float("nan"),
-                "heldout_plan_seconds": float(sum(r.stats.time_s for r in held))}
+                "heldout_plan_seconds": held_seconds}
             save_paths(folder / "heldout_paths.npz", [r.path for r in held])
             if iteration == 0:
                 naive["shown"] = shown
