@@ -171,6 +171,13 @@ def heldout_auc(network: advplan.DiscriminatorNetwork, real: Sequence[np.ndarray
     return D.roc_auc(network.forward(x), np.r_[np.ones(len(real)), np.zeros(len(planned))])
 
 
+def _cheaper(kept: advplan.PlanResult, new: advplan.PlanResult) -> advplan.PlanResult:
+    """Of two plans of one query, the one to keep: `new` only if it reaches the goal and `kept` does
+    not, or reaches it for less (a tie keeps the earlier plan)."""
+    exact = advplan.PlanStatus.exact
+    return new if new.status == exact and (kept.status != exact or new.cost < kept.cost) else kept
+
+
 def problem_of(world: advplan.CollisionWorld, query: Query, goal_tolerance: float, cost: advplan.Cost) -> advplan.PlanningProblem:
     return advplan.PlanningProblem(world, query.start, query.goals, goal_tolerance=goal_tolerance, cost=cost,
                                    goal_costs=query.goal_costs)
@@ -250,8 +257,7 @@ class AdversarialLoop:
         best = self._plan_once(queries, weights, base_seed)
         for restart in range(1, restarts):
             again = self._plan_once(queries, weights, advplan.derive_seed(base_seed, 1_000_000 + restart))
-            best = [b if not (a.status == advplan.PlanStatus.exact and (b.status != advplan.PlanStatus.exact or a.cost < b.cost))
-                    else a for a, b in zip(again, best, strict=True)]
+            best = [_cheaper(kept, new) for kept, new in zip(best, again, strict=True)]
         return best
 
     def _plan_once(self, queries: Sequence[Query], weights: Sequence[Path], base_seed: int) -> list[advplan.PlanResult]:
