@@ -9,7 +9,8 @@ BUILD_DIR := build/dev
 PIP := $(PY) -m pip --disable-pip-version-check -q
 DEV_REQUIREMENTS := "scikit-build-core>=0.10" "pybind11>=2.12" "pybind11-stubgen>=2.5" "numpy>=1.24" \
                     cmake ninja pytest tqdm matplotlib ruff torch==2.13.0 "safetensors>=0.4" \
-                    nbformat nbclient ipykernel "ray>=2.9" atheris "viser>=1.0,<2" "selenium>=4.10" "pdoc>=15"
+                    nbformat nbclient ipykernel "ray>=2.9" atheris "viser>=1.0,<2" "selenium>=4.10" "pdoc>=15" \
+                    example-robot-data pybullet
 
 MOCAP ?= ../shared/data/cmu-mocap
 # The subjects the human study holds out whole (chosen before the study was run; none of their trials is trained on).

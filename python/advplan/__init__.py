@@ -30,7 +30,7 @@ from advplan._core.planning import (
     plan_many,
 )
 from advplan.learned import LearnedModel, RobotSpec
-from advplan.robots import data_dir, human_arm, kuka_iiwa, panda
+from advplan.robots import data_dir, human_arm, kuka_iiwa, panda, robot
 
 
 def __getattr__(name: str):
@@ -83,6 +83,7 @@ __all__ = [
     "ompl_plan",
     "panda",
     "plan_many",
+    "robot",
     "sample_goal_set",
     "solve_ik",
 ]

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 import advplan
+from advplan.robots import load_with_sampled_srdf
 from advplan.runs import RunFolderError, as_json, complete_iterations, read_json
 from advplan.scene import Scene, load_scene
 
@@ -70,29 +71,10 @@ class RobotSpec:
             return advplan.RobotModel.from_urdf_file(self.urdf, group=self.group, srdf=self.srdf, **options)
         if self.group:
             raise ValueError(f"robot {self.urdf}: group {self.group!r} needs an SRDF")
-        return _with_sampled_srdf(self.urdf, options)
+        return load_with_sampled_srdf(self.urdf, **options)
 
     def to_json(self) -> dict[str, Any]:
         return {**asdict(self), "package_map": dict(self.package_map)}
-
-
-def _with_sampled_srdf(urdf: str, options: dict[str, Any]) -> advplan.RobotModel:
-    import hashlib
-    import os
-    import warnings
-
-    from advplan.robots import COLLISION_SAMPLES, sampled_collision_matrix, srdf_text
-    from advplan.runs import write_text
-
-    key = hashlib.sha256(Path(urdf).read_bytes() + repr(sorted(options.items())).encode()).hexdigest()[:20]
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "advplan" / "srdf" / f"{key}.srdf"
-    if not cache.is_file():
-        robot = advplan.RobotModel.from_urdf_file(urdf, **options)
-        write_text(cache, srdf_text(robot, sampled_collision_matrix(robot), samples=COLLISION_SAMPLES))
-    warnings.warn(f"{urdf}: no SRDF given; the self-collision pairs to skip were found by sampling {COLLISION_SAMPLES} "
-                  f"configurations ({cache}). Give srdf= (advplan srdf {Path(urdf).name} -o robot.srdf writes this one "
-                  "to check and edit)", stacklevel=3)
-    return advplan.RobotModel.from_urdf_file(urdf, srdf=str(cache), **options)
 
 
 def propose_key_links(robot: advplan.RobotModel) -> list[str]:

@@ -1,5 +1,6 @@
 """The new user's test: the wheel installed into a fresh virtual environment outside the repository,
 first without PyTorch (planning only), then with it (learning): two arms loaded from their URDFs,
+arms by name once the `robots` extra is installed,
 a behaviour learned from demonstration and scene files with `advplan learn`, a path planned with
 `advplan plan`, and the run shown by the viewer in headless Chromium."""
 
@@ -31,6 +32,12 @@ try:
     advplan.learn
 except ImportError as error:
     print("learn:", error)
+"""
+
+#: Run by the fresh environment's Python after `pip install 'advplan[robots]'`: arms by name.
+BY_NAME = """
+import advplan
+print(advplan.panda().dof, advplan.kuka_iiwa().dof, advplan.robot("ur5").dof)
 """
 
 #: Run by the fresh environment's Python once torch is there: the viewer on the learn run.
@@ -97,6 +104,11 @@ def test_a_new_user_installs_the_wheel_learns_from_files_plans_and_views(wheel: 
     out = run([str(python), "without_torch.py", str(urdf), str(srdf), package, str(panda_folder)], cwd=home, env=clean)
     assert out.splitlines()[0] == "7 panda 7"
     assert "pip install 'advplan[train]'" in out
+
+    # The robots by name, from the description packages the extra brings (no folder of the user's).
+    run([*pip, f"{wheel}[robots]"], env=clean, timeout=900)
+    (home / "by_name.py").write_text(textwrap.dedent(BY_NAME))
+    assert run([str(python), "by_name.py"], cwd=home, env=clean).split() == ["7", "7", "6"]
 
     # The user's files: demonstrations of the Panda (joint paths with its joint names) and a scene.
     panda = advplan.panda(panda_folder, collision="primitives")
