@@ -192,8 +192,8 @@ def srdf_text(robot: RobotModel, entries: list[tuple[str, str, str]], *, group: 
 def load_with_sampled_srdf(urdf: str | Path, **options) -> RobotModel:
     """A URDF without an SRDF, with the collision pairs to skip found by sampling
     (`sampled_collision_matrix`), cached by the URDF's bytes and the options under
-    $XDG_CACHE_HOME/advplan/srdf, with a warning that says so: without them a URDF whose links
-    overlap where they join is in self-collision everywhere."""
+    $XDG_CACHE_HOME/advplan/srdf, with a warning (once per robot and process) that says so: without
+    them a URDF whose links overlap where they join is in self-collision everywhere."""
     import hashlib
     import os
     import warnings
@@ -206,7 +206,12 @@ def load_with_sampled_srdf(urdf: str | Path, **options) -> RobotModel:
     if not cache.is_file():
         robot = RobotModel.from_urdf_file(urdf, **options)
         write_text(cache, srdf_text(robot, sampled_collision_matrix(robot), samples=COLLISION_SAMPLES))
-    warnings.warn(f"{urdf}: no SRDF given; the self-collision pairs to skip were found by sampling {COLLISION_SAMPLES} "
-                  f"configurations ({cache}). Give srdf= (advplan srdf {Path(urdf).name} -o robot.srdf writes this one "
-                  "to check and edit)", stacklevel=3)
+    if cache not in _SAMPLED_SRDFS_SAID:  # once per robot and process: learn and its model load it again
+        _SAMPLED_SRDFS_SAID.add(cache)
+        warnings.warn(f"{urdf}: no SRDF given; the self-collision pairs to skip were found by sampling {COLLISION_SAMPLES} "
+                      f"configurations ({cache}). Give srdf= (advplan srdf {Path(urdf).name} -o robot.srdf writes this "
+                      "one to check and edit)", stacklevel=3)
     return RobotModel.from_urdf_file(urdf, srdf=str(cache), **options)
+
+
+_SAMPLED_SRDFS_SAID: set[Path] = set()

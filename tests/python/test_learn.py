@@ -6,6 +6,7 @@ import math
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -334,7 +335,8 @@ def test_a_urdf_without_an_srdf_gets_its_collision_pairs_by_sampling(shared_data
         loaded = spec.load()
     (cached,) = (tmp_path / "cache" / "advplan" / "srdf").glob("*.srdf")
     stamp = cached.stat().st_mtime_ns
-    with pytest.warns(UserWarning, match="no SRDF given"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once per robot and process: learn loads it three times
         spec.load()
     assert cached.stat().st_mtime_ns == stamp and advplan.CollisionWorld(loaded).is_valid(q).mean() > 0.4
     with pytest.raises(SystemExit, match="--samples must be ≥ 1"):

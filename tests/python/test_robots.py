@@ -35,7 +35,9 @@ def test_the_panda_and_the_iiwa_by_name_are_the_described_arms(panda: advplan.Ro
 
 
 @pytest.mark.parametrize("name", sorted(robots.KNOWN_ROBOTS))
-def test_every_known_arm_loads_and_plans_a_random_query(name: str) -> None:
+def test_every_known_arm_loads_and_plans_a_random_query(name: str, tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # a sampled SRDF computed (and said) here
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         robot = advplan.robot(name)
