@@ -168,20 +168,28 @@ void bind_planning(py::module_& m) {
 The adversarial cost: a node's cost-to-come is φ(D(r(path from the root))), φ = −log D ("neg_log",
 the default) or 1 − D ("one_minus"); given a list of networks, the mean of their φ (an ensemble).
 Key points are cached per node; each batch of candidate prefixes is encoded once and scored in one
-forward pass per network. Combine it with path length through WeightedSumCost.)doc")
+forward pass per network. Combine it with path length through WeightedSumCost.
+
+Key points match the network's by link name; roles=["shoulder", "elbow", "wrist"] (one per key link
+of the encoder, in order) matches them by the roles the network was trained with instead (its
+metadata's key_roles), to carry a network to another arm deliberately.)doc")
       .def(py::init([](std::shared_ptr<MotionEncoder> encoder, std::shared_ptr<DiscriminatorNetwork> network,
-                       const std::string& phi) {
-             return std::make_shared<DiscriminatorCost>(std::move(encoder), std::move(network), parse_phi(phi));
+                       const std::string& phi, std::vector<std::string> roles) {
+             return std::make_shared<DiscriminatorCost>(std::move(encoder), std::move(network), parse_phi(phi), std::move(roles));
            }),
-           py::arg("encoder"), py::arg("network"), py::arg("phi") = "neg_log")
+           py::arg("encoder"), py::arg("network"), py::arg("phi") = "neg_log", py::kw_only(),
+           py::arg("roles") = std::vector<std::string>{})
       .def(py::init([](std::shared_ptr<MotionEncoder> encoder, const std::vector<std::shared_ptr<DiscriminatorNetwork>>& networks,
-                       const std::string& phi) {
+                       const std::string& phi, std::vector<std::string> roles) {
              return std::make_shared<DiscriminatorCost>(
                  std::move(encoder), std::vector<std::shared_ptr<const DiscriminatorNetwork>>(networks.begin(), networks.end()),
-                 parse_phi(phi));
+                 parse_phi(phi), std::move(roles));
            }),
-           py::arg("encoder"), py::arg("networks"), py::arg("phi") = "neg_log")
+           py::arg("encoder"), py::arg("networks"), py::arg("phi") = "neg_log", py::kw_only(),
+           py::arg("roles") = std::vector<std::string>{})
       .def_property_readonly("networks", &DiscriminatorCost::networks, "How many networks the mean φ is over.")
+      .def_property_readonly("roles", &DiscriminatorCost::roles,
+                             "The roles the key points were matched by ([] when matched by link name).")
       .def_property_readonly("phi", [](const DiscriminatorCost& c) { return c.phi() == Phi::NegLog ? "neg_log" : "one_minus"; });
   py::class_<PythonCost, Cost, std::shared_ptr<PythonCost>>(m, "PythonCost", R"doc(
 A path-dependent cost written in Python, for prototyping: fn(prefixes) gets a list of (length, dof)

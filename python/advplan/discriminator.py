@@ -261,18 +261,26 @@ def _train(real: np.ndarray, fake: np.ndarray, real_groups: np.ndarray, fake_gro
 
 def export_discriminator(model: Discriminator, path: str | Path, *, key_links: Sequence[str], phi: str = "neg_log",
                          resampling: str = "direction_arc_length", normalisation: str = "none",
-                         edge_step: float = 0.0, notes: dict[str, str] | None = None) -> Path:
+                         edge_step: float = 0.0, roles: Sequence[str] | None = None,
+                         notes: dict[str, str] | None = None) -> Path:
     """Writes the weights and what the C++ side checks them against (architecture, samples, key
     links, resampling rule, normalisation, edge step, φ) as one safetensors file, atomically;
-    `notes`: further metadata strings kept with them (e.g. the validation AUC)."""
+    `roles`: the part of the body each key link plays (e.g. shoulder, elbow, wrist), so that
+    DiscriminatorCost(..., roles=...) can use the network on another arm's links; `notes`: further
+    metadata strings kept with them (e.g. the validation AUC)."""
     if phi not in PHIS:
         raise ValueError(f"phi must be one of {PHIS}, got {phi!r}")
+    if roles is not None and (len(roles) != len(key_links) or not all(isinstance(r, str) and r for r in roles)):
+        raise ValueError(f"export_discriminator: roles must name each of the {len(key_links)} key links {list(key_links)}, "
+                         f"got {roles!r}")
     a = model.architecture
     metadata = {"format": FORMAT, "version": "1", "samples": str(a.samples), "width": str(a.width),
                 "channels": json.dumps(list(a.channels)), "kernel": str(a.kernel), "strides": json.dumps(list(a.strides)),
                 "key_links": json.dumps(list(key_links)), "resampling": resampling,
                 "normalisation": normalisation, "edge_step": repr(float(edge_step)), "phi": phi,
                 "multiply_adds": str(a.multiply_adds())}
+    if roles is not None:
+        metadata["key_roles"] = json.dumps(list(roles))
     clashes = sorted(set(notes or {}) & set(metadata))
     if clashes:
         raise ValueError(f"export_discriminator: notes may not redefine {clashes}")

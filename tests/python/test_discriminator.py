@@ -225,6 +225,41 @@ def test_bad_weight_files_give_clear_errors(tmp_path: Path, encoder) -> None:
         advplan.DiscriminatorCost(encoder, advplan.DiscriminatorNetwork.load(str(good)), phi="log")
 
 
+def test_a_network_carries_to_another_arm_by_role_and_only_deliberately(tmp_path: Path, encoder, panda) -> None:
+    """A network trained on the human arm's shoulder, elbow and hand, with their roles recorded,
+    is refused on the Panda's links by name, and accepted where the caller says which roles the
+    Panda's links play (the same roles, in the same order); it then scores and plans on the Panda."""
+    roles = ["shoulder", "elbow", "wrist"]
+    model = D.Discriminator()
+    human = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(
+        model, tmp_path / "human.safetensors", key_links=encoder.key_links, roles=roles)))
+    on_panda = advplan.MotionEncoder(panda, ["panda_link2", "panda_link4", "panda_link7"], encoder.samples)
+    with pytest.raises(ValueError, match=r'trained on key links \["shoulder","elbow","hand"\] as roles '
+                                         r'\["shoulder","elbow","wrist"\], the encoder uses \["panda_link2".*roles=\)'):
+        advplan.DiscriminatorCost(on_panda, human)
+    with pytest.raises(ValueError, match=r'the encoder.s key links \["panda_link2","panda_link4","panda_link7"\] are '
+                                         r'given as roles \["elbow","shoulder","wrist"\]'):
+        advplan.DiscriminatorCost(on_panda, human, roles=["elbow", "shoulder", "wrist"])
+    with pytest.raises(ValueError, match=r'2 roles \["shoulder","elbow"\] for the encoder.s 3 key links'):
+        advplan.DiscriminatorCost(on_panda, human, roles=roles[:2])
+    cost = advplan.DiscriminatorCost(on_panda, human, roles=roles)
+    assert cost.roles == roles and advplan.DiscriminatorCost(encoder, human).roles == []
+    # A network that records no roles can be used only with its own links.
+    nameless = advplan.DiscriminatorNetwork.load(str(D.export_discriminator(
+        model, tmp_path / "nameless.safetensors", key_links=encoder.key_links)))
+    with pytest.raises(ValueError, match="records no roles .'key_roles'.: it can be used only with those links"):
+        advplan.DiscriminatorCost(on_panda, nameless, roles=roles)
+    with pytest.raises(ValueError, match=r"roles must name each of the 3 key links"):
+        D.export_discriminator(model, tmp_path / "bad.safetensors", key_links=encoder.key_links, roles=["shoulder"])
+    # Carried over, it plans the Panda with the network in its cost.
+    world = advplan.CollisionWorld(panda)
+    start, goal = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]), np.array([0.8, -0.3, 0.2, -1.8, 0.1, 1.7, 0.8])
+    both = advplan.WeightedSumCost([(1.0, advplan.JointPathLength(7)), (1.0, cost)])
+    result = advplan.RrtStar(advplan.RrtStarSettings(max_iterations=300, seed=1)).solve(
+        advplan.PlanningProblem(world, start, goal, cost=both))
+    assert result.status == advplan.PlanStatus.exact and np.isfinite(result.cost)
+
+
 def test_planner_learns_to_bulge_like_the_demonstrations(tmp_path: Path) -> None:
     """Demonstrations bend the elbow on the way; the naive planner keeps it straight. With a small
     trained D in the cost, the plans bend it too."""

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -19,15 +20,23 @@ std::string step_text(double step) {
 }  // namespace
 
 DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
-                                     std::shared_ptr<const DiscriminatorNetwork> network, Phi phi)
-    : DiscriminatorCost(std::move(encoder), std::vector<std::shared_ptr<const DiscriminatorNetwork>>{std::move(network)}, phi) {}
+                                     std::shared_ptr<const DiscriminatorNetwork> network, Phi phi,
+                                     std::vector<std::string> roles)
+    : DiscriminatorCost(std::move(encoder), std::vector<std::shared_ptr<const DiscriminatorNetwork>>{std::move(network)}, phi,
+                        std::move(roles)) {}
 
 DiscriminatorCost::DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
-                                     std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi)
-    : encoder_(std::move(encoder)), networks_(std::move(networks)), phi_(phi) {
+                                     std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi,
+                                     std::vector<std::string> roles)
+    : encoder_(std::move(encoder)), networks_(std::move(networks)), phi_(phi), roles_(std::move(roles)) {
   if (!encoder_) throw std::invalid_argument("DiscriminatorCost: encoder is null");
   if (!encoder_->robot()) throw std::invalid_argument("DiscriminatorCost: the encoder needs a robot (key links)");
   if (networks_.empty()) throw std::invalid_argument("DiscriminatorCost: no network");
+  if (!roles_.empty() && roles_.size() != encoder_->key_links().size()) {
+    throw std::invalid_argument("DiscriminatorCost: " + std::to_string(roles_.size()) + " roles " + nlohmann::json(roles_).dump() +
+                                " for the encoder's " + std::to_string(encoder_->key_links().size()) + " key links " +
+                                nlohmann::json(encoder_->key_links()).dump() + "; give one role per key link, in order");
+  }
   for (const auto& network : networks_) {
     if (!network) throw std::invalid_argument("DiscriminatorCost: a network is null");
     check(*network);
@@ -74,17 +83,38 @@ void DiscriminatorCost::check(const DiscriminatorNetwork& network) const {
                                 ", the encoder draws at " + step_text(encoder_->edge_step()));
   }
   // Key points by name: a network trained on the hand is no use on the wrist, however many there are.
-  const auto links = meta.find("key_links");
-  if (links == meta.end()) throw std::invalid_argument("DiscriminatorCost: the weights file names no 'key_links' (metadata)");
-  std::vector<std::string> trained;
-  try {
-    trained = nlohmann::json::parse(links->second).get<std::vector<std::string>>();
-  } catch (const nlohmann::json::exception&) {
-    throw std::invalid_argument("DiscriminatorCost: metadata 'key_links' is not a JSON list of names: '" + links->second + "'");
+  // By role where the caller says so: the same parts of another body, under other names.
+  const auto names = [&meta](const char* key) -> std::optional<std::vector<std::string>> {
+    const auto entry = meta.find(key);
+    if (entry == meta.end()) return std::nullopt;
+    try {
+      return nlohmann::json::parse(entry->second).get<std::vector<std::string>>();
+    } catch (const nlohmann::json::exception&) {
+      throw std::invalid_argument(std::string("DiscriminatorCost: metadata '") + key + "' is not a JSON list of names: '" +
+                                  entry->second + "'");
+    }
+  };
+  const auto trained = names("key_links");
+  if (!trained) throw std::invalid_argument("DiscriminatorCost: the weights file names no 'key_links' (metadata)");
+  const auto trained_roles = names("key_roles");
+  const std::string of_network = "the network was trained on key links " + nlohmann::json(*trained).dump() +
+                                 (trained_roles ? " as roles " + nlohmann::json(*trained_roles).dump() : "");
+  if (roles_.empty()) {
+    if (*trained != encoder_->key_links()) {
+      throw std::invalid_argument("DiscriminatorCost: " + of_network + ", the encoder uses " +
+                                  nlohmann::json(encoder_->key_links()).dump() +
+                                  (trained_roles ? "; to use it with other links, say which role each plays (roles=)" : ""));
+    }
+    return;
   }
-  if (trained != encoder_->key_links()) {
-    throw std::invalid_argument("DiscriminatorCost: the network was trained on key links " + nlohmann::json(trained).dump() +
-                                ", the encoder uses " + nlohmann::json(encoder_->key_links()).dump());
+  if (!trained_roles) {
+    throw std::invalid_argument("DiscriminatorCost: roles " + nlohmann::json(roles_).dump() + " given, but " + of_network +
+                                " and records no roles ('key_roles'): it can be used only with those links");
+  }
+  if (*trained_roles != roles_) {
+    throw std::invalid_argument("DiscriminatorCost: " + of_network + ", the encoder's key links " +
+                                nlohmann::json(encoder_->key_links()).dump() + " are given as roles " +
+                                nlohmann::json(roles_).dump());
   }
 }
 

@@ -21,11 +21,17 @@ class DiscriminatorCost final : public Cost {
  public:
   /// Throws std::invalid_argument when the network was not made for this encoder (samples, width,
   /// key links, resampling rule), naming what differs.
+  ///
+  /// Key points match by link name, or — to carry a network to another arm, deliberately — by role:
+  /// `roles` says which part of the body (e.g. "shoulder", "elbow", "wrist") each of the encoder's
+  /// key links plays, and must equal the roles the network was trained with (its metadata's
+  /// `key_roles`, in order); the links' names may then differ.
   DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder, std::shared_ptr<const DiscriminatorNetwork> network,
-                    Phi phi = Phi::NegLog);
+                    Phi phi = Phi::NegLog, std::vector<std::string> roles = {});
   /// The mean φ over the networks (at least one; each checked as above).
   DiscriminatorCost(std::shared_ptr<const MotionEncoder> encoder,
-                    std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi = Phi::NegLog);
+                    std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks, Phi phi = Phi::NegLog,
+                    std::vector<std::string> roles = {});
 
   std::string name() const override { return "discriminator"; }
   int dof() const override { return encoder_->robot()->dof(); }
@@ -38,6 +44,8 @@ class DiscriminatorCost final : public Cost {
 
   Phi phi() const { return phi_; }
   std::size_t networks() const { return networks_.size(); }
+  /// The roles the key points were matched by, or empty when matched by link name.
+  const std::vector<std::string>& roles() const { return roles_; }
   static double apply_phi(Phi phi, float logit);
 
  private:
@@ -46,6 +54,7 @@ class DiscriminatorCost final : public Cost {
   std::shared_ptr<const MotionEncoder> encoder_;
   std::vector<std::shared_ptr<const DiscriminatorNetwork>> networks_;
   Phi phi_;
+  std::vector<std::string> roles_;
 };
 
 }  // namespace advplan
