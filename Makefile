@@ -72,8 +72,9 @@ test: setup
 test-sanitize: setup
 	tools/test-sanitize.sh
 
-# Every fuzz target for 1 M executions or 90 min (two at a time) → docs/results/fuzz.json (≈ 90 min
-# on an idle machine: srdf alone takes ≈ 80; the others share the second core meanwhile).
+# Every fuzz target to 1 M executions (two at a time) → docs/results/fuzz.json. A target continues
+# the campaign its corpus in build/fuzz/work holds while its code is unchanged (tests/fuzz/run.py): a
+# target that has 1 M is only replayed. From nothing ≈ 90 min on an idle machine (srdf alone ≈ 80).
 fuzz: setup
 	@tools/ensure-system-deps.sh fuzz
 	$(PY) tests/fuzz/run.py
@@ -85,6 +86,7 @@ docs: setup
 bench: setup
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/planners.py
+	$(PY) benchmarks/robots.py
 	$(PY) benchmarks/neighbour_rules.py
 	$(PY) benchmarks/neighbour_rules.py --scene panda_primitives
 	$(PY) benchmarks/discriminator.py

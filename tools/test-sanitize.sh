@@ -7,8 +7,9 @@
 # sanitized extension is imported from a staging copy of the package through a second virtual
 # environment that sees the main one's packages but not its editable advplan (whose import hook
 # would load the regular build). Left out under the sanitizers: building the wheel (the packaging
-# test), notebooks (their kernels are other processes), Ray (its workers start their own Python) and
-# the browser test (chromedriver inherits the preloaded ASan runtime and exits at once).
+# and the new user's tests), notebooks (their kernels are other processes), Ray (its workers start
+# their own Python) and the browser test (chromedriver inherits the preloaded ASan runtime and exits
+# at once).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build/sanitize
@@ -41,4 +42,4 @@ echo "$site" > "$ssite/advplan-main-venv.pth"
 preload="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libstdc++.so)"
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:alloc_dealloc_mismatch=0 PYTHONPATH="$(realpath "$stage")" \
   ADVPLAN_EXPECT_SANITIZED=1 "$svenv/bin/python" -m pytest -q -p no:cacheprovider tests/python \
-  -k "not packaging and not notebook and not ray and not chromium" "$@"
+  -k "not packaging and not installs_the_wheel and not notebook and not ray and not chromium" "$@"

@@ -9,11 +9,18 @@ from the real files (data/, ../shared/data, an exported discriminator) and are b
 build/fuzz/corpus; every input that once crashed a target, and the hand-made bad inputs, are kept in
 tests/fuzz/regressions/<target>/ and replayed first. The C++ targets mutate with a dictionary of their
 format's keywords and boundary numbers (tests/fuzz/dict/). Targets run two at a time (the machine's cores).
+
+A target's search is its corpus (build/fuzz/work/<target>): a run continues the campaign the last
+one left there, and counts its executions on top of the last run's, as long as the code under test is
+the same — the same fuzz binary (C++) or the same harness and readers (Python), by SHA-256. A target
+whose code changed, or whose corpus is gone (a fresh clone), starts a new campaign; --fresh starts
+every target anew. --runs is the campaign's total: a target that has it already is only replayed.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -134,11 +141,42 @@ def replay_regressions(target: str) -> int:
     return 0 if result.returncode == 0 else len(inputs)
 
 
-def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int) -> dict:
+def code_digest(target: str) -> str:
+    """SHA-256 of what a target's executions tested: its fuzz binary (which holds every line of C++ it
+    runs), or the atheris harness and the Python readers it drives."""
+    if target in CPP_TARGETS:
+        files = [BUILD / f"fuzz_{target}"]
+    else:
+        package = REPO / "python" / "advplan"
+        files = [Path(__file__).resolve().parent / "fuzz_mocap.py", package / "mocap.py", package / "human_motion.py"]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def work_corpus(target: str, smoke: bool = False) -> Path:
+    """Where a target's search keeps the inputs it found (the seeds stay as they are); the smoke run
+    has its own, so that make test never touches a campaign's."""
+    return BUILD / ("smoke" if smoke else "work") / target
+
+
+def campaign_so_far(row: dict, digest: str, work: Path) -> dict | None:
+    """The campaign a run continues: the last run's row's, if that run tested the same code (`digest`)
+    and left its corpus in `work`; else None (a new campaign)."""
+    if not row or row.get("digest") != digest or not work.is_dir() or not any(work.iterdir()):
+        return None
+    return row.get("campaign") or {"executions": row["executions"], "seconds": row["seconds"], "runs": 1,
+                                   "since": row["date"]}
+
+
+def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int, smoke: bool) -> dict:
     artifacts = BUILD / "artifacts" / target
     shutil.rmtree(artifacts, ignore_errors=True)  # what an earlier run found is in regressions/ or fixed
     artifacts.mkdir(parents=True)
-    work = BUILD / "work" / target  # new inputs go here, the seeds stay as they are
+    work = work_corpus(target, smoke)
+    if smoke:
+        shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True, exist_ok=True)
     dictionary = DICTIONARIES / f"{target}.dict"
     options = [f"-dict={dictionary}"] if dictionary.is_file() else []
@@ -161,37 +199,82 @@ def fuzz(target: str, corpus: Path, runs: int, seconds: int, seed: int) -> dict:
             "dictionary": dictionary.name if options else None}
 
 
+def table(rows: list[dict]) -> str:
+    """docs/reliability.md's fuzzing table: each target's campaign (its runs on one corpus and code)."""
+    lines = ["| target | engine | executions | runs | time | coverage (edges) | crashes found | open | dictionary | last run |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---|---|"]
+    for row in rows:
+        campaign = row["campaign"]
+        lines.append(f"| {row['target']} | {row['engine']} | {campaign['executions']:,} | {campaign['runs']} | "
+                     f"{campaign['seconds']:.0f} s | {row['coverage_edges']:,} | {row['crashes_found']} | "
+                     f"{row['crashes_open']} | {'yes' if row.get('dictionary') else '–'} | {row['date'][:10]} |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--smoke", action="store_true", help="regression inputs and a few seconds per target (CI)")
-    parser.add_argument("--runs", type=int, default=1_000_000)
+    parser.add_argument("--runs", type=int, default=1_000_000, help="executions per target, over its campaign")
     parser.add_argument("--seconds", type=int, default=5400,
-                        help="a cap per target (srdf runs ≈ 210 executions/s: ≈ 80 min for 1 M)")
+                        help="a cap per target and run (srdf runs ≈ 210 executions/s: ≈ 80 min for 1 M)")
     parser.add_argument("--targets", nargs="*", default=[*CPP_TARGETS, *PY_TARGETS])
     parser.add_argument("--seed", type=int, default=1, help="libFuzzer's seed (the same seed, the same search)")
+    parser.add_argument("--fresh", action="store_true", help="forget the corpora found so far: new campaigns")
     args = parser.parse_args()
+    if unknown := sorted(set(args.targets) - {*CPP_TARGETS, *PY_TARGETS}):
+        parser.error(f"unknown targets {unknown}; the targets are {[*CPP_TARGETS, *PY_TARGETS]}")
     if args.smoke:
         args.runs, args.seconds = 2000, 20
+    out = REPO / "docs" / "results" / "fuzz.json"
     build()
     corpora = seed_corpora()
+    digests = {t: code_digest(t) for t in args.targets}
+    previous = json.loads(out.read_text()) if out.is_file() and not args.smoke else {"targets": []}
+    earlier = {r["target"]: r for r in previous["targets"]}
+    campaigns = {}  # target -> the campaign so far, where this run continues one
+    for target in args.targets:
+        row, work = earlier.get(target, {}), work_corpus(target)
+        if args.smoke:
+            continue
+        if args.fresh:
+            shutil.rmtree(work, ignore_errors=True)
+        elif (campaign := campaign_so_far(row, digests[target], work)) is not None:
+            campaigns[target] = campaign
+        elif work.is_dir():
+            print(f"{target}: its code changed since the last run (or no run recorded it): a new campaign")
+            shutil.rmtree(work)
     open_regressions = {t: replay_regressions(t) for t in args.targets}
+    todo = [t for t in args.targets if campaigns.get(t, {}).get("executions", 0) < args.runs]
+    for target in sorted(set(args.targets) - set(todo)):
+        print(f"{target}: its campaign has {campaigns[target]['executions']:,} executions already; replayed only")
+
+    def run(target: str) -> dict:
+        done = campaigns.get(target, {}).get("executions", 0)
+        return fuzz(target, corpora[target], args.runs - done, args.seconds, args.seed, args.smoke)
+
     with ThreadPoolExecutor(max_workers=2) as pool:
-        rows = list(pool.map(lambda t: fuzz(t, corpora[t], args.runs, args.seconds, args.seed), args.targets))
+        rows = list(pool.map(run, todo))
+    date = datetime.now(timezone.utc).isoformat(timespec="seconds")
     for row in rows:
+        target = row["target"]
         # regressions/ also keeps hand-made bad inputs (tools/make-bad-weights.py); crashes are libFuzzer's names.
-        kept = {p.name for p in (REGRESSIONS / row["target"]).glob("*") if p.name.startswith(FINDINGS)}
+        kept = {p.name for p in (REGRESSIONS / target).glob("*") if p.name.startswith(FINDINGS)}
         row["crashes_found"] = len(kept | set(row["crash_inputs"]))  # ever found: kept ones and new ones
-        row["crashes_open"] = open_regressions[row["target"]] + len(row["crash_inputs"])
-        print(f"{row['target']:12s} {row['engine']:9s} {row['executions']:>9,} executions {row['seconds']:>6.0f} s  "
+        row["crashes_open"] = open_regressions[target] + len(row["crash_inputs"])
+        so_far = campaigns.get(target, {"executions": 0, "seconds": 0.0, "runs": 0, "since": date})
+        row["campaign"] = {"executions": so_far["executions"] + row["executions"],
+                           "seconds": round(so_far["seconds"] + row["seconds"], 1),
+                           "runs": so_far["runs"] + 1, "since": so_far["since"]}
+        row["digest"] = digests[target]
+        print(f"{target:12s} {row['engine']:9s} {row['executions']:>9,} executions {row['seconds']:>6.0f} s "
+              f"(campaign {row['campaign']['executions']:,} in {row['campaign']['runs']} runs)  "
               f"coverage {row['coverage_edges']:>5} edges  crashes found {row['crashes_found']}, open {row['crashes_open']}")
     failed = [r["target"] for r in rows if r["crashes_open"] or r["exit_code"] != 0]
+    failed += [t for t in args.targets if t not in todo and open_regressions[t]]
     if not args.smoke:
         # A run of some targets replaces their rows and keeps the others' (each row has its date).
-        out = REPO / "docs" / "results" / "fuzz.json"
-        date = datetime.now(timezone.utc).isoformat(timespec="seconds")
         for row in rows:
             row.update(date=date, settings={"runs": args.runs, "max_seconds": args.seconds, "max_len": MAX_LEN})
-        previous = json.loads(out.read_text()) if out.is_file() else {"targets": []}
         kept = [{"date": previous.get("date"), "settings": previous.get("settings"), **r} for r in previous["targets"]]
         merged = {r["target"]: r for r in kept} | {r["target"]: r for r in rows}
         order = [*CPP_TARGETS, *PY_TARGETS]
@@ -199,7 +282,8 @@ def main() -> int:
                    "command": "make fuzz (python tests/fuzz/run.py)",
                    "targets": sorted(merged.values(), key=lambda r: order.index(r["target"]))}
         write_json(out, payload)
-        print(f"wrote {out}")
+        print(f"wrote {out}; its table for docs/reliability.md (tests/python/test_docs.py compares them):")
+        print(table(payload["targets"]))
     if failed:
         print(f"findings in {failed}: inputs in {BUILD / 'artifacts'}")
         return 1

@@ -155,12 +155,13 @@ def test_the_api_reference_builds_with_the_extensions_types(tmp_path: Path) -> N
 
 def test_the_fuzzing_table_is_the_committed_json() -> None:
     """docs/reliability.md's fuzzing table says what docs/results/fuzz.json (make fuzz) recorded."""
+    import importlib.util
     import json
 
     page = (REPO / "docs" / "reliability.md").read_text()
     report = json.loads((REPO / "docs" / "results" / "fuzz.json").read_text())
-    for row in report["targets"]:
-        line = (f"| {row['target']} | {row['engine']} | {row['executions']:,} | {row['seconds']:.0f} s | "
-                f"{row['coverage_edges']:,} | {row['crashes_found']} | {row['crashes_open']} | "
-                f"{'yes' if row.get('dictionary') else '–'} | {row['date'][:10]} |")
+    spec = importlib.util.spec_from_file_location("fuzz_run", REPO / "tests" / "fuzz" / "run.py")
+    fuzz_run = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fuzz_run)  # its table() is what make fuzz prints for this page
+    for line in fuzz_run.table(report["targets"]).splitlines():
         assert line in page, f"docs/reliability.md lacks the row {line}"

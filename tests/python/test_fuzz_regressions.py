@@ -43,3 +43,27 @@ def test_regression_input_is_read_or_refused_cleanly(target: str, path: Path, tm
 def test_every_python_reader_has_kept_its_crash_inputs() -> None:
     for target in ("bvh", "asf", "amc"):
         assert any((REGRESSIONS / target).iterdir()), target
+
+
+def test_a_fuzz_campaign_continues_only_on_the_same_code_and_corpus(tmp_path: Path) -> None:
+    """make fuzz counts a target's executions over runs (tests/fuzz/run.py) only while the code it
+    tests is the one the last run tested and the inputs that run found are still there."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fuzz_run", REGRESSIONS.parent / "run.py")
+    fuzz_run = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fuzz_run)
+    row = {"digest": "abc", "executions": 400, "seconds": 10.0, "date": "2026-12-20T06:00:00+00:00"}
+    work = tmp_path / "work"
+    assert fuzz_run.campaign_so_far(row, "abc", work) is None  # no corpus
+    work.mkdir()
+    assert fuzz_run.campaign_so_far(row, "abc", work) is None  # an empty one
+    (work / "input").write_bytes(b"x")
+    assert fuzz_run.campaign_so_far(row, "abc", work) == {"executions": 400, "seconds": 10.0, "runs": 1,
+                                                          "since": "2026-12-20T06:00:00+00:00"}
+    assert fuzz_run.campaign_so_far(row, "abd", work) is None  # other code
+    assert fuzz_run.campaign_so_far({}, "abc", work) is None  # no run recorded
+    later = {**row, "campaign": {"executions": 900, "seconds": 30.0, "runs": 2, "since": "2026-12-19T00:00:00+00:00"}}
+    assert fuzz_run.campaign_so_far(later, "abc", work) == later["campaign"]
+    # The digest is of the bytes tested: another reader's text is another campaign.
+    assert fuzz_run.code_digest("bvh") == fuzz_run.code_digest("asf") != ""
