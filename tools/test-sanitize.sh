@@ -8,14 +8,18 @@
 # environment that sees the main one's packages but not its editable advplan (whose import hook
 # would load the regular build). Left out under the sanitizers: building the wheel (the packaging
 # and the new user's tests), notebooks (their kernels are other processes), Ray (its workers start
-# their own Python) and the browser test (chromedriver inherits the preloaded ASan runtime and exits
-# at once).
+# their own Python), the browser test (chromedriver inherits the preloaded ASan runtime and exits
+# at once) and the API reference (it reads the regular build's type stubs, which the staging copy
+# does not have).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build/sanitize
 venv=.venv
 python="$venv/bin/python"
 export PATH="$(realpath "$venv")/bin:$PATH"  # its cmake and ninja where the system has none
+# The staging copy below sits under build/, so what finds ../shared/data from the package's own
+# place (the suite's robots) is told where it is.
+export ADVPLAN_SHARED_DATA="${ADVPLAN_SHARED_DATA:-$(realpath ..)/shared/data}"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DADVPLAN_SANITIZE=ON \
   -DADVPLAN_BUILD_TESTS=ON -DADVPLAN_BUILD_PYTHON=ON -DPython_EXECUTABLE="$PWD/$python" \
   -Dpybind11_DIR="$("$python" -m pybind11 --cmakedir)" >/dev/null
@@ -42,4 +46,4 @@ echo "$site" > "$ssite/advplan-main-venv.pth"
 preload="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libstdc++.so)"
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:alloc_dealloc_mismatch=0 PYTHONPATH="$(realpath "$stage")" \
   ADVPLAN_EXPECT_SANITIZED=1 "$svenv/bin/python" -m pytest -q -p no:cacheprovider tests/python \
-  -k "not packaging and not installs_the_wheel and not notebook and not ray and not chromium" "$@"
+  -k "not packaging and not installs_the_wheel and not notebook and not ray and not chromium and not api_reference" "$@"

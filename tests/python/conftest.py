@@ -15,6 +15,21 @@ if os.environ.get("ADVPLAN_EXPECT_SANITIZED") and "sanitize" not in advplan._cor
     raise RuntimeError(f"ADVPLAN_EXPECT_SANITIZED is set but advplan._core was loaded from {advplan._core.__file__}")
 
 
+def with_ctrl_c(argv: list[str]) -> list[str]:
+    """The command line for a Python child that a test sends Ctrl-C (`argv`: a script and its
+    arguments, or "-m", a module and its arguments), with SIGINT raising KeyboardInterrupt whatever
+    the runner's disposition: a runner started in the background by a shell without job control
+    ignores SIGINT, its children inherit that, and Python then leaves it ignored (how a sanitizer run
+    started that way failed every Ctrl-C test)."""
+    import sys
+
+    prelude = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+               "module = sys.argv[1] == '-m'; sys.argv = sys.argv[2:] if module else sys.argv[1:]; "
+               "runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True) if module "
+               "else runpy.run_path(sys.argv[0], run_name='__main__')")
+    return [sys.executable, "-c", prelude, *argv]
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     """../shared/data beside the repository (override: ADVPLAN_SHARED_DATA)."""

@@ -3,7 +3,6 @@ from __future__ import annotations
 import pickle
 import signal
 import subprocess
-import sys
 import threading
 import time
 from itertools import pairwise
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import with_ctrl_c
 
 import advplan
 from advplan import planar
@@ -448,7 +448,7 @@ try:
 except KeyboardInterrupt:
     print(f"interrupted after {{time.perf_counter() - started:.3f}} s", flush=True)
 """)
-    child = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen(with_ctrl_c([str(script)]), stdout=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "planning"
     time.sleep(1.0)
     sent = time.perf_counter()

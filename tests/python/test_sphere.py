@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import with_ctrl_c
 
 TIMING = ("seconds", "wall_time", "plan_s", "train_s", "_s")
 
@@ -78,7 +79,7 @@ def test_ctrl_c_stops_a_run_at_once_and_resume_equals_an_uninterrupted_run(quick
     """SIGINT while iteration 1 plans: the plan stops, the command says how to go on and exits 130,
     and --resume gives the uninterrupted run's results."""
     out = tmp_path / "interrupted"
-    process = subprocess.Popen([sys.executable, "-m", "advplan.cli", "sphere", "--quick", "--out", str(out)],
+    process = subprocess.Popen(with_ctrl_c(["-m", "advplan.cli", "sphere", "--quick", "--out", str(out)]),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while not (out / "wall_time.json").exists():  # iteration 0 is complete
