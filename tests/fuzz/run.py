@@ -231,14 +231,12 @@ def main() -> int:
     digests = {t: code_digest(t) for t in args.targets}
     previous = json.loads(out.read_text()) if out.is_file() and not args.smoke else {"targets": []}
     earlier = {r["target"]: r for r in previous["targets"]}
-    campaigns = {}  # target -> the campaign so far, where this run continues one
-    for target in args.targets:
-        row, work = earlier.get(target, {}), work_corpus(target)
-        if args.smoke:
-            continue
+    campaigns = {}  # target -> the campaign so far, where this run continues one (the smoke run continues none)
+    for target in [] if args.smoke else args.targets:
+        work = work_corpus(target)
         if args.fresh:
             shutil.rmtree(work, ignore_errors=True)
-        elif (campaign := campaign_so_far(row, digests[target], work)) is not None:
+        elif (campaign := campaign_so_far(earlier.get(target, {}), digests[target], work)) is not None:
             campaigns[target] = campaign
         elif work.is_dir():
             print(f"{target}: its code changed since the last run (or no run recorded it): a new campaign")

@@ -15,6 +15,16 @@ if os.environ.get("ADVPLAN_EXPECT_SANITIZED") and "sanitize" not in advplan._cor
     raise RuntimeError(f"ADVPLAN_EXPECT_SANITIZED is set but advplan._core was loaded from {advplan._core.__file__}")
 
 
+def fuzz_runner():
+    """tests/fuzz/run.py (`make fuzz`) as a module, for the tests of what it computes and prints."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fuzz_run", REPO / "tests" / "fuzz" / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def with_ctrl_c(argv: list[str]) -> list[str]:
     """The command line for a Python child that a test sends Ctrl-C (`argv`: a script and its
     arguments, or "-m", a module and its arguments), with SIGINT raising KeyboardInterrupt whatever

@@ -155,13 +155,11 @@ def test_the_api_reference_builds_with_the_extensions_types(tmp_path: Path) -> N
 
 def test_the_fuzzing_table_is_the_committed_json() -> None:
     """docs/reliability.md's fuzzing table says what docs/results/fuzz.json (make fuzz) recorded."""
-    import importlib.util
     import json
+
+    from conftest import fuzz_runner
 
     page = (REPO / "docs" / "reliability.md").read_text()
     report = json.loads((REPO / "docs" / "results" / "fuzz.json").read_text())
-    spec = importlib.util.spec_from_file_location("fuzz_run", REPO / "tests" / "fuzz" / "run.py")
-    fuzz_run = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fuzz_run)  # its table() is what make fuzz prints for this page
-    for line in fuzz_run.table(report["targets"]).splitlines():
+    for line in fuzz_runner().table(report["targets"]).splitlines():  # what make fuzz prints for this page
         assert line in page, f"docs/reliability.md lacks the row {line}"

@@ -48,11 +48,9 @@ def test_every_python_reader_has_kept_its_crash_inputs() -> None:
 def test_a_fuzz_campaign_continues_only_on_the_same_code_and_corpus(tmp_path: Path) -> None:
     """make fuzz counts a target's executions over runs (tests/fuzz/run.py) only while the code it
     tests is the one the last run tested and the inputs that run found are still there."""
-    import importlib.util
+    from conftest import fuzz_runner
 
-    spec = importlib.util.spec_from_file_location("fuzz_run", REGRESSIONS.parent / "run.py")
-    fuzz_run = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fuzz_run)
+    fuzz_run = fuzz_runner()
     row = {"digest": "abc", "executions": 400, "seconds": 10.0, "date": "2026-12-20T06:00:00+00:00"}
     work = tmp_path / "work"
     assert fuzz_run.campaign_so_far(row, "abc", work) is None  # no corpus
